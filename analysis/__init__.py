@@ -1,0 +1,1 @@
+"""Everything around the engine: buildings, records, runs, the CLI."""

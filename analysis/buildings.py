@@ -1,0 +1,166 @@
+"""Shear buildings on a sliding base mat: masses, stiffnesses, classical modal damping.
+
+Floor displacements are relative to the base mat, lists bottom storey first, SI units.
+"""
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError
+
+G = 9.81  # m/s^2, the paper's value
+
+
+@dataclass(frozen=True)
+class Building:
+    name: str
+    masses: tuple[float, ...]        # storey masses m_1..m_N (kg)
+    stiffnesses: tuple[float, ...]   # storey stiffnesses k_1..k_N (N/m)
+    base_mass: float                 # m_b (kg)
+    damping_ratio: float = 0.05      # in every fixed-base mode
+
+    def __post_init__(self):
+        src = self.name
+        if len(self.masses) != len(self.stiffnesses):
+            raise InputError(f"masses has {len(self.masses)} entries but stiffnesses has "
+                             f"{len(self.stiffnesses)}", source=src)
+        for field, values in (("masses", self.masses), ("stiffnesses", self.stiffnesses)):
+            for i, v in enumerate(values):
+                if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                    raise InputError(f"{field}[{i}] = {v!r} must be a positive number", source=src)
+        if not (math.isfinite(self.base_mass) and self.base_mass > 0):
+            raise InputError(f"base_mass = {self.base_mass!r} must be a positive number", source=src)
+        if not (0.0 <= self.damping_ratio < 1.0):
+            raise InputError(f"damping_ratio = {self.damping_ratio!r} must be in [0, 1)", source=src)
+
+    @property
+    def n(self) -> int:
+        return len(self.masses)
+
+    @property
+    def total_mass(self) -> float:
+        """m_t: base plus storeys; the normal force is m_t g."""
+        return self.base_mass + sum(self.masses)
+
+    @property
+    def M_f(self) -> np.ndarray:
+        return np.diag(np.asarray(self.masses, dtype=float))
+
+    @property
+    def K_f(self) -> np.ndarray:
+        """Shear-building stiffness: storey i joins floor i-1 (the base for i = 1) to floor i."""
+        k = np.asarray(self.stiffnesses, dtype=float)
+        n = self.n
+        K = np.zeros((n, n))
+        for i in range(n):
+            K[i, i] += k[i]
+            if i + 1 < n:
+                K[i, i] += k[i + 1]
+                K[i, i + 1] = K[i + 1, i] = -k[i + 1]
+        return K
+
+    def modes(self) -> tuple[np.ndarray, np.ndarray]:
+        """Fixed-base circular frequencies (ascending) and mass-normalised mode shapes."""
+        from scipy.linalg import eigh
+        w2, phi = eigh(self.K_f, self.M_f)
+        return np.sqrt(w2), phi
+
+    @property
+    def C_f(self) -> np.ndarray:
+        """Classical modal damping: C = M Phi diag(2 zeta omega) Phi^T M (Phi^T M Phi = I)."""
+        if self.n == 0:
+            return np.zeros((0, 0))
+        w, phi = self.modes()
+        M = self.M_f
+        return M @ phi @ np.diag(2.0 * self.damping_ratio * w) @ phi.T @ M
+
+
+def paper_4story() -> Building:
+    """Yang et al. (1990) as used in the paper: base 470 kg, four storeys of 350.2 kg, 573.6 kN/m."""
+    return Building("paper-4story", (350.2,) * 4, (573.6e3,) * 4, 470.0, 0.05)
+
+
+def paper_sdof(period: float) -> Building:
+    """The paper's SDOF: equal 25 000 kg base and storey, k from the fixed-base period T."""
+    if not (math.isfinite(period) and period > 0):
+        raise InputError(f"T = {period!r} must be a positive period in seconds", source="paper-sdof")
+    m = 25_000.0
+    k = m * (2.0 * math.pi / period) ** 2
+    return Building(f"paper-sdof:T={period:g}", (m,), (k,), m, 0.05)
+
+
+def rigid_block(mass: float = 1000.0) -> Building:
+    """No superstructure: a block sliding on the ground (N = 0)."""
+    return Building(f"rigid-block:m={mass:g}", (), (), mass, 0.05)
+
+
+PRESETS = ("paper-4story", "paper-sdof:T=<period s>", "rigid-block[:m=<mass kg>]")
+
+
+def _preset(spec: str) -> Building:
+    name, _, arg = spec.partition(":")
+    params = {}
+    for item in filter(None, arg.split(",")):
+        key, eq, value = item.partition("=")
+        try:
+            params[key.strip()] = float(value)
+        except ValueError:
+            raise InputError(f"parameter {item!r} of building {spec!r} is not KEY=NUMBER",
+                             source="--building") from None
+    try:
+        if name == "paper-4story" and not params:
+            return paper_4story()
+        if name == "paper-sdof" and set(params) == {"T"}:
+            return paper_sdof(params["T"])
+        if name == "rigid-block" and set(params) <= {"m"}:
+            return rigid_block(params.get("m", 1000.0))
+    except InputError:
+        raise
+    raise InputError(f"unknown building {spec!r}; presets are {', '.join(PRESETS)}, "
+                     "or give a building TOML file", source="--building")
+
+
+def _from_toml(path: Path) -> Building:
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"not valid TOML: {exc}", source=str(path)) from None
+    known = {"masses", "stiffnesses", "base_mass", "damping_ratio", "name"}
+    unknown = sorted(set(data) - known)
+    if unknown:
+        raise InputError(f"unknown key {unknown[0]!r} (known: {', '.join(sorted(known))})",
+                         source=str(path))
+    for key in ("masses", "stiffnesses", "base_mass"):
+        if key not in data:
+            raise InputError(f"missing key {key!r}", source=str(path))
+    for key in ("masses", "stiffnesses"):
+        if not isinstance(data[key], list):
+            raise InputError(f"{key} = {data[key]!r} must be a list of numbers", source=str(path))
+        for i, v in enumerate(data[key]):
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                raise InputError(f"{key}[{i}] = {v!r} is not a number", source=str(path))
+    for key in ("base_mass", "damping_ratio"):
+        v = data.get(key, 0.05)
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise InputError(f"{key} = {v!r} is not a number", source=str(path))
+    try:
+        return Building(str(data.get("name", path.stem)), tuple(float(v) for v in data["masses"]),
+                        tuple(float(v) for v in data["stiffnesses"]), float(data["base_mass"]),
+                        float(data.get("damping_ratio", 0.05)))
+    except InputError as exc:
+        raise InputError(str(exc).split(": ", 1)[-1], source=str(path)) from None
+
+
+def load_building(spec: str) -> Building:
+    """A preset name (``paper-4story``, ``paper-sdof:T=0.5``, ``rigid-block``) or a TOML path."""
+    path = Path(spec)
+    if spec.endswith(".toml") or path.is_file():
+        if not path.is_file():
+            raise InputError(f"building file {spec!r} does not exist", source="--building")
+        return _from_toml(path)
+    return _preset(spec)
