@@ -1,0 +1,104 @@
+"""Python launcher of the engine: struct-of-arrays in, peak arrays (and a few histories) out."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from .engine import HISTORY, OUTPUTS, ensure_taichi, simulate_kernel
+from .modal import PhaseSystems
+
+DEFAULT_SUBSTEPS = 4
+
+
+@dataclass(frozen=True)
+class PackedRecords:
+    """Ground accelerations (m/s^2) of several records, packed once per batch."""
+    acc: np.ndarray      # all samples, concatenated
+    offset: np.ndarray   # int32 start of each record in acc
+    length: np.ndarray   # int32 samples per record
+    dt: np.ndarray       # time step per record (s)
+
+    @classmethod
+    def pack(cls, records: Sequence[tuple[np.ndarray, float]]) -> "PackedRecords":
+        accs = [np.ascontiguousarray(a, dtype=np.float64) for a, _ in records]
+        lengths = np.array([len(a) for a in accs], dtype=np.int32)
+        if np.any(lengths < 2):
+            raise ValueError("every record needs at least two samples")
+        offsets = np.concatenate([[0], np.cumsum(lengths)[:-1]]).astype(np.int32)
+        return cls(np.concatenate(accs), offsets, lengths,
+                   np.array([dt for _, dt in records], dtype=np.float64))
+
+
+@dataclass(frozen=True)
+class Batch:
+    """One entry per simulation. model: kernels.friction codes (FIXED, FM1, FM2, FM3)."""
+    model: np.ndarray
+    mu_d: np.ndarray
+    mu_s: np.ndarray
+    v_s: np.ndarray
+    delta: np.ndarray
+    record: np.ndarray   # index into PackedRecords
+    scale: np.ndarray    # factor on the record's accelerations
+
+    def __len__(self) -> int:
+        return len(self.model)
+
+    def arrays(self):
+        f64 = lambda a: np.ascontiguousarray(a, dtype=np.float64)  # noqa: E731
+        i32 = lambda a: np.ascontiguousarray(a, dtype=np.int32)  # noqa: E731
+        return (i32(self.model), f64(self.mu_d), f64(self.mu_s), f64(self.v_s), f64(self.delta),
+                i32(self.record), f64(self.scale))
+
+
+@dataclass
+class BatchResult:
+    peaks: dict[str, np.ndarray]   # one array per name in OUTPUTS
+    histories: dict[int, dict[str, np.ndarray]]  # simulation index -> columns
+
+    @property
+    def n(self) -> int:
+        return len(next(iter(self.peaks.values())))
+
+
+def history_columns(n_storeys: int) -> list[str]:
+    floors = range(1, max(n_storeys, 1) + 1)
+    return (list(HISTORY) + [f"floor_disp_{i}" for i in floors]
+            + [f"floor_acc_{i}" for i in floors])
+
+
+def run_batch(systems: PhaseSystems, records: PackedRecords, batch: Batch, *, g: float = 9.81,
+              substeps: int = DEFAULT_SUBSTEPS, history: Sequence[int] = ()) -> BatchResult:
+    """Run every simulation of the batch in one kernel launch."""
+    ensure_taichi()
+    n_sim = len(batch)
+    nd = systems.n_dof
+    slots = np.full(n_sim, -1, dtype=np.int32)
+    for slot, sim in enumerate(history):
+        slots[sim] = slot
+    # rows: every segment end, one more per event; 2x the segments is ample in practice
+    longest = int(records.length[batch.record[list(history)]].max()) if len(history) else 2
+    cap = 2 * (longest - 1) * substeps + 1
+    hist = np.zeros((max(len(history), 1), cap if len(history) else 1, 6 + 2 * nd))
+    hist_len = np.zeros(max(len(history), 1), dtype=np.int32)
+    out = np.zeros((n_sim, len(OUTPUTS)))
+    simulate_kernel(nd, int(substeps), float(g), systems.m_b, systems.m_t,
+                    systems.A, systems.b, systems.lam, systems.V, systems.W, systems.beta,
+                    systems.floor, systems.K, systems.C,
+                    records.acc, records.offset, records.length, records.dt,
+                    *batch.arrays(), slots, out, hist, hist_len)
+    peaks = {name: out[:, c].copy() for c, name in enumerate(OUTPUTS)}
+    for name in ("transitions", "reversals", "anomalies"):
+        peaks[name] = peaks[name].astype(np.int64)
+    if systems.n == 0:
+        for name in ("top_disp_max", "top_acc_max", "drift_max"):
+            peaks[name][:] = np.nan
+    cols = history_columns(systems.n)
+    histories = {sim: {c: hist[slot, :hist_len[slot], j].copy() for j, c in enumerate(cols)}
+                 for slot, sim in enumerate(history)}
+    if systems.n == 0:
+        for h in histories.values():
+            for c in [c for c in h if c.startswith("floor_")]:
+                del h[c]
+    return BatchResult(peaks, histories)

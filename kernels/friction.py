@@ -1,0 +1,41 @@
+"""The friction laws of the paper (eqs. 1-3), as Taichi functions.
+
+Models: FIXED (the base never slides: the paper's fixed-base rows), FM1 Coulomb,
+FM2 Coulomb with stiction, FM3 stiction and Stribeck decay. d = sgn(v) is the sliding direction.
+"""
+import taichi as ti
+
+FIXED, FM1, FM2, FM3 = 0, 1, 2, 3
+MODELS = {"fixed": FIXED, "FM1": FM1, "FM2": FM2, "FM3": FM3}
+
+
+@ti.func
+def breakaway_force(model: ti.i32, mu_d: ti.f64, mu_s: ti.f64, F_N: ti.f64) -> ti.f64:
+    """F_s: the largest force the isolator holds in stick (eq. 6). FM1 has mu_s = mu_d."""
+    F_s = mu_s * F_N
+    if model == FM1:
+        F_s = mu_d * F_N
+    elif model == FIXED:
+        F_s = ti.math.inf
+    return F_s
+
+
+@ti.func
+def sliding_force(model: ti.i32, d: ti.f64, v: ti.f64, F_d: ti.f64, F_s: ti.f64,
+                  v_s: ti.f64, delta: ti.f64) -> ti.f64:
+    """F while sliding: d F_d for FM1/FM2 (eqs. 1-2), Stribeck decay from F_s to F_d for FM3 (eq. 3)."""
+    F = d * F_d
+    if model == FM3:
+        F = d * (F_d + (F_s - F_d) * ti.exp(-ti.pow(ti.abs(v / v_s), delta)))
+    return F
+
+
+@ti.func
+def sliding_force_slope(model: ti.i32, d: ti.f64, v: ti.f64, F_d: ti.f64, F_s: ti.f64,
+                        v_s: ti.f64, delta: ti.f64) -> ti.f64:
+    """dF/dv while sliding in direction d (zero for FM1/FM2)."""
+    slope = 0.0
+    if model == FM3:
+        z = ti.abs(v / v_s)
+        slope = -(F_s - F_d) * ti.exp(-ti.pow(z, delta)) * delta * ti.pow(z, delta - 1.0) / v_s
+    return slope
