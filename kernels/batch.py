@@ -85,7 +85,7 @@ def run_batch(systems: PhaseSystems, records: PackedRecords, batch: Batch, *, g:
     out = np.zeros((n_sim, len(OUTPUTS)))
     simulate_kernel(nd, int(substeps), float(g), systems.m_b, systems.m_t,
                     systems.A, systems.b, systems.lam, systems.V, systems.W, systems.beta,
-                    systems.floor, systems.K, systems.C,
+                    systems.cv, systems.floor, systems.K, systems.C,
                     records.acc, records.offset, records.length, records.dt,
                     *batch.arrays(), slots, out, hist, hist_len)
     peaks = {name: out[:, c].copy() for c, name in enumerate(OUTPUTS)}

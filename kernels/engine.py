@@ -6,62 +6,44 @@ if the phase ends inside it (breakaway in stick, the base velocity back to zero 
 event is located to 1e-11 s (kernels/phases.py), the state is taken there, the next phase
 decided, and the rest of the segment is run from the located state.
 
-Under FM3 the friction force is a function of the sliding speed: over a slip segment it is
-taken linear in time, F0 + sF t, with sF solved (Newton) so that F at the segment's end is
-the Stribeck law at the end speed, a second-order accurate exponential integrator.
-Peaks are read at every segment end and every event; energies are integrated per segment
-with the endpoint-corrected trapezoid rule (fourth order).
+Under FM3 the friction force over a slip segment is a collocated quadratic in time
+(kernels/stribeck.py); under FM1/FM2 it is constant and the whole response is exact.
+Peaks are read from the cubic Hermite interpolant of each response over every segment
+(values and rates at its ends, so maxima between samples are not missed); energies are
+integrated per segment with the endpoint-corrected trapezoid rule (fourth order).
 """
 import taichi as ti
 
-from .friction import FM3, breakaway_force, sliding_force, sliding_force_slope
+from .friction import FM3, breakaway_force, sliding_force
 from .modal import SLIP, STICK
-from .phases import (advance, event_g, floor_momentum, halt_ramp, holding_force, locate_event,
-                     slip_sensitivity)
-from .propagate import modal, modal_advance, modal_factors, physical
+from .phases import (advance, event_g, floor_mass_sum, floor_momentum, halt_ramp, holding_force,
+                     locate_event, rates)
+from .propagate import load_phase, modal, modal_factors
+from .stribeck import stribeck_ramp
 
 OUTPUTS = ("base_disp_max", "top_disp_max", "top_acc_max", "drift_max", "base_disp_residual",
            "slip_time", "transitions", "reversals", "energy_error", "energy_input", "anomalies")
 HISTORY = ("time", "ground_acc", "base_disp", "base_vel", "friction", "phase")  # + floors
 MAX_EVENTS_PER_SEGMENT = 32
-NEWTON_ITERATIONS = 12
 TIME_EPS = 1e-14  # s: a rest of a segment shorter than this is round-off, not time
 
 
 @ti.func
-def powers(n: ti.template(), A: ti.template(), b: ti.template(), floor: ti.template(),
-           C: ti.template(), m_t: ti.f64, phase: ti.i32, x, ag: ti.f64, sag: ti.f64,
-           vb: ti.f64, F: ti.f64, sF: ti.f64):
+def powers(n: ti.template(), floor: ti.template(), C, m_t: ti.f64, phase: ti.i32, x, acc, ab: ti.f64,
+           ag: ti.f64, sag: ti.f64, vb: ti.f64, F: ti.f64, dF: ti.f64):
     """Input, viscous and friction power and their time derivatives (for the corrected
     trapezoid rule). Relative-motion energy: input = -ug'' (m_t ub' + (M_f r)^T u')."""
-    u_in = ag
-    if phase == SLIP:
-        u_in = F
-    acc = ti.Vector.zero(ti.f64, n)  # u''
-    for i in ti.static(range(n)):
-        acc[i] = b[phase, n + i] * u_in
-        for j in ti.static(range(2 * n)):
-            acc[i] += A[phase, n + i, j] * x[j]
     P_d, dP_d = 0.0, 0.0
     for i in ti.static(range(n)):
         for j in ti.static(range(n)):
             P_d += x[n + i] * C[i, j] * x[n + j]
             dP_d += 2.0 * x[n + i] * C[i, j] * acc[j]
-    macc = 0.0
-    for i in ti.static(range(n)):
-        macc += floor[0, i] * acc[i]
-    ab = 0.0  # ub''
-    if phase == SLIP:
-        ab = -(macc + F) / m_t - ag
     mom = m_t * vb + floor_momentum(n, floor, x)
-    dmom = m_t * ab + macc
-    P_in = -ag * mom
-    dP_in = -(sag * mom + ag * dmom)
-    P_f = F * vb
-    dP_f = sF * vb + F * ab
-    if phase == STICK:
-        P_f, dP_f = 0.0, 0.0
-    return ti.Vector([P_in, P_d, P_f]), ti.Vector([dP_in, dP_d, dP_f])
+    dmom = m_t * ab + floor_mass_sum(n, floor, acc)
+    P_f, dP_f = 0.0, 0.0
+    if phase == SLIP:
+        P_f, dP_f = F * vb, dF * vb + F * ab
+    return ti.Vector([-ag * mom, P_d, P_f]), ti.Vector([-(sag * mom + ag * dmom), dP_d, dP_f])
 
 
 @ti.func
@@ -75,34 +57,44 @@ def kinetic_strain(n: ti.template(), floor: ti.template(), K: ti.template(), m_b
 
 
 @ti.func
-def response(n: ti.template(), A: ti.template(), x):
-    """Top floor displacement (rel. base), top floor absolute acceleration, peak storey drift."""
-    acc_top = 0.0
-    for j in ti.static(range(2 * n)):
-        acc_top += A[STICK, 2 * n - 1, j] * x[j]  # = -(M^-1 (K u + C u'))_N in either phase
-    drift = ti.abs(x[0])
+def responses(n: ti.template(), top_row, x, acc, ub: ti.f64, vb: ti.f64):
+    """The tracked responses and their rates: base displacement, top floor displacement
+    (rel. base), top floor absolute acceleration (= -(M^-1 (K u + C u'))_N in either phase),
+    and the drift of every storey."""
+    q = ti.Vector.zero(ti.f64, n + 3)
+    dq = ti.Vector.zero(ti.f64, n + 3)
+    q[0], dq[0] = ub, vb
+    q[1], dq[1] = x[n - 1], x[2 * n - 1]
+    for j in ti.static(range(n)):
+        q[2] += top_row[j] * x[j] + top_row[n + j] * x[n + j]
+        dq[2] += top_row[j] * x[n + j] + top_row[n + j] * acc[j]
+    q[3], dq[3] = x[0], x[n]
     for i in ti.static(range(1, n)):
-        drift = ti.max(drift, ti.abs(x[i] - x[i - 1]))
-    return ti.Vector([x[n - 1], acc_top, drift])
+        q[3 + i], dq[3 + i] = x[i] - x[i - 1], x[n + i] - x[n + i - 1]
+    return q, dq
 
 
 @ti.func
-def stribeck_ramp(n: ti.template(), V: ti.template(), beta: ti.template(), floor: ti.template(),
-                  m_t: ti.f64, fac, tau: ti.f64, model: ti.i32, d: ti.f64, F0: ti.f64, vb1: ti.f64,
-                  F_d: ti.f64, F_s: ti.f64, vs: ti.f64, dl: ti.f64, F_N: ti.f64):
-    """FM3 over a slip segment: the ramp sF with F0 + sF tau = F(ub'(tau)) (Newton; ub'(tau)
-    is affine in sF), and the state's sensitivity to sF to apply it."""
-    dy, dx, dub, dvb = slip_sensitivity(n, V, beta, floor, m_t, tau, fac)
-    sF = 0.0
-    for _ in range(NEWTON_ITERATIONS):
-        v_end = vb1 + dvb * sF
-        if d * v_end <= 0.0:
-            break  # the base halts inside the segment: an event, handled by the caller
-        resid = F0 + sF * tau - sliding_force(model, d, v_end, F_d, F_s, vs, dl)
-        sF -= resid / (tau - sliding_force_slope(model, d, v_end, F_d, F_s, vs, dl) * dvb)
-        if ti.abs(resid) < 1e-13 * F_N:
-            break
-    return sF, dy, dx, dub, dvb
+def segment_peak(peak: ti.f64, q0: ti.f64, dq0: ti.f64, q1: ti.f64, dq1: ti.f64, tau: ti.f64) -> ti.f64:
+    """The running max |q| updated over a segment, from the cubic Hermite interpolant of q and
+    its rate at the ends (error O(tau^4)). Cheap test first: on the segment the cubic stays
+    within max(|q0|, |q1|) + (4/27) tau (|dq0| + |dq1|), so most segments cannot raise the peak."""
+    peak = ti.max(peak, ti.max(ti.abs(q0), ti.abs(q1)))
+    if dq0 * dq1 < 0.0 and ti.max(ti.abs(q0), ti.abs(q1)) + 0.15 * tau * (ti.abs(dq0) + ti.abs(dq1)) > peak:
+        c1 = tau * dq0
+        c2 = 3.0 * (q1 - q0) - tau * (2.0 * dq0 + dq1)
+        c3 = 2.0 * (q0 - q1) + tau * (dq0 + dq1)
+        qa, qb = 3.0 * c3, 2.0 * c2  # p'(theta) = qa theta^2 + qb theta + c1, one root in (0, 1)
+        theta = -c1 / qb
+        disc = qb * qb - 4.0 * qa * c1
+        if ti.abs(qa) > 1e-12 * ti.abs(qb) and disc >= 0.0:
+            root = -0.5 * (qb + ti.math.sign(qb) * ti.sqrt(disc))
+            theta = root / qa
+            if not (theta > 0.0 and theta < 1.0):
+                theta = c1 / root
+        if theta > 0.0 and theta < 1.0:
+            peak = ti.max(peak, ti.abs(q0 + theta * (c1 + theta * (c2 + theta * c3))))
+    return peak
 
 
 @ti.kernel
@@ -110,7 +102,8 @@ def simulate_kernel(
         n: ti.template(), substeps: ti.i32, g: ti.f64, m_b: ti.f64, m_t: ti.f64,
         A: ti.types.ndarray(), b: ti.types.ndarray(), lam: ti.types.ndarray(),
         V: ti.types.ndarray(), W: ti.types.ndarray(), beta: ti.types.ndarray(),
-        floor: ti.types.ndarray(), K: ti.types.ndarray(), C: ti.types.ndarray(),
+        cv: ti.types.ndarray(), floor: ti.types.ndarray(), K: ti.types.ndarray(),
+        C: ti.types.ndarray(),
         acc: ti.types.ndarray(), rec_off: ti.types.ndarray(), rec_len: ti.types.ndarray(),
         rec_dt: ti.types.ndarray(),
         model: ti.types.ndarray(), mu_d: ti.types.ndarray(), mu_s: ti.types.ndarray(),
@@ -129,21 +122,29 @@ def simulate_kernel(
         dt = rec_dt[r]
         h = dt / substeps
         off = rec_off[r]
-        fac_h = ti.Matrix.zero(ti.f64, 2 * n, 6)  # full-segment factors, stick rows then slip
-        for p in ti.static(range(2)):
-            f = modal_factors(n, lam, p, h)
-            for k in ti.static(range(n)):
-                for c in ti.static(range(6)):
-                    fac_h[p * n + k, c] = f[k, c]
+        top_row = ti.Vector.zero(ti.f64, 2 * n)
+        C_loc = ti.Matrix.zero(ti.f64, n, n)
+        for j in ti.static(range(2 * n)):
+            top_row[j] = A[STICK, 2 * n - 1, j]
+        for a in ti.static(range(n)):
+            for c in ti.static(range(n)):
+                C_loc[a, c] = C[a, c]
 
         phase = STICK
+        lam_c, V_c, beta_c, cv_c, acc_c = load_phase(n, lam, V, beta, cv, A, b, phase)
+        fac_h = modal_factors(n, lam_c, h)  # full-segment factors of the current phase
+        fac_h2 = modal_factors(n, lam_c, 0.5 * h)  # and of half a segment (FM3 collocation)
         y = ti.Matrix.zero(ti.f64, n, 2)
         x = ti.Vector.zero(ti.f64, 2 * n)
         ub, vb, d, F = 0.0, 0.0, 0.0, 0.0  # F: friction force (in stick: the holding force)
-        peak = ti.Vector.zero(ti.f64, 4)  # |ub|, |u_top|, |a_top|, drift
+        peak = ti.Vector.zero(ti.f64, n + 3)  # |ub|, |u_top|, |a_top|, |drift| of each storey
         energy = ti.Vector.zero(ti.f64, 3)  # input, viscous, friction
         slip_time = 0.0
         transitions, reversals, anomalies = 0, 0, 0
+        cached = False  # segment-start rates, responses and powers carried over
+        acc0, ab0 = ti.Vector.zero(ti.f64, n), 0.0
+        q0, dq0 = ti.Vector.zero(ti.f64, n + 3), ti.Vector.zero(ti.f64, n + 3)
+        P0, dP0 = ti.Vector.zero(ti.f64, 3), ti.Vector.zero(ti.f64, 3)
         slot = hist_slot[i]
         row = 0
         if slot >= 0:
@@ -159,48 +160,57 @@ def simulate_kernel(
                 while h - done > TIME_EPS and events <= MAX_EVENTS_PER_SEGMENT:
                     tau = h - done
                     a0 = a_k + sa * (j * h + done)
-                    fac = ti.Matrix.zero(ti.f64, n, 6)
-                    for kk in ti.static(range(n)):
-                        for c in ti.static(range(6)):
-                            fac[kk, c] = fac_h[phase * n + kk, c]
-                    sF = 0.0
+                    fac, fac_mid = fac_h, fac_h2
+                    if done > 0.0:
+                        fac = modal_factors(n, lam_c, tau)
+                        if stribeck == 1 and phase == SLIP:
+                            fac_mid = modal_factors(n, lam_c, 0.5 * tau)
+                    s1, s2 = 0.0, 0.0  # friction ramp over the segment (FM3 slip)
                     event = False
-                    y1, x1, ub1, vb1 = y, x, ub, vb
-                    for attempt in range(2):  # a second pass runs to a located event
-                        if done > 0.0 or attempt == 1:
-                            fac = modal_factors(n, lam, phase, tau)
-                        if attempt == 1:
-                            sF = halt_ramp(phase, stribeck, d, F, F_s, tau)
-                        y1, x1, ub1, vb1 = advance(n, V, beta, floor, m_t, phase, fac, y, x, ub, vb,
-                                                   F, sF, a0, sa, tau)
-                        if attempt == 1:
-                            break
-                        if phase == SLIP and stribeck == 1 and d * vb1 > 0.0:
-                            sF, dy, dx, dub, dvb = stribeck_ramp(n, V, beta, floor, m_t, fac, tau, mdl,
-                                                                 d, F, vb1, F_d, F_s, vs, dl, F_N)
-                            y1 += sF * dy
-                            x1 += sF * dx
-                            ub1 += sF * dub
-                            vb1 += sF * dvb
-                        if phase == STICK:
-                            F1 = holding_force(n, floor, x1, m_b, a0 + sa * tau)
-                            d = 1.0 if F1 > 0.0 else -1.0
-                        g1 = event_g(n, floor, m_b, phase, x1, vb1, a0 + sa * tau, d, F_s)
-                        if g1 < 0.0 or (phase == STICK and g1 == 0.0):
-                            break
+                    slid = True
+                    if stribeck == 1 and phase == SLIP:
+                        s1, s2, slid = stribeck_ramp(n, cv_c, beta_c, fac_mid, fac, y,
+                                                     floor_momentum(n, floor, x), vb, F, a0, sa,
+                                                     tau, m_t, d, F_d, F_s, vs, dl, F_N, 0)
+                    y1, x1, ub1, vb1 = advance(n, V_c, beta_c, floor, m_t, phase, fac, y, x, ub, vb,
+                                               F, s1, s2, a0, sa, tau)
+                    if phase == STICK:
+                        F1 = holding_force(n, floor, x1, m_b, a0 + sa * tau)
+                        d = 1.0 if F1 > 0.0 else -1.0
+                    g1 = event_g(n, floor, m_b, phase, x1, vb1, a0 + sa * tau, d, F_s)
+                    if g1 > 0.0 or (phase == SLIP and (g1 == 0.0 or not slid)):
                         event = True
-                        tau = locate_event(n, lam, V, beta, floor, m_b, m_t, phase, stribeck, y, x,
-                                           ub, vb, F, a0, sa, d, F_s, tau, g1)
-                    # energy over the segment, in the phase it ran in (fourth-order trapezoid)
-                    F_end = F + sF * tau
-                    P0, dP0 = powers(n, A, b, floor, C, m_t, phase, x, a0, sa, vb, F, sF)
-                    P1, dP1 = powers(n, A, b, floor, C, m_t, phase, x1, a0 + sa * tau, sa, vb1, F_end, sF)
+                        tau = locate_event(n, lam_c, V_c, beta_c, cv_c, acc_c, floor, m_b, m_t,
+                                           phase, stribeck, y, x, ub, vb, F, a0, sa, d, F_d, F_s,
+                                           vs, dl, F_N, tau, x1, vb1, F + (s1 + s2 * tau) * tau)
+                        fac = modal_factors(n, lam_c, tau)
+                        s1, s2 = halt_ramp(n, lam_c, beta_c, cv_c, floor, m_t, phase, stribeck, fac,
+                                           y, x, vb, F, a0, sa, tau, d, F_d, F_s, vs, dl, F_N)
+                        y1, x1, ub1, vb1 = advance(n, V_c, beta_c, floor, m_t, phase, fac, y, x, ub,
+                                                   vb, F, s1, s2, a0, sa, tau)
+                    # energy and peaks over the segment, in the phase it ran in
+                    # (the start values are the last segment's end values unless an event
+                    # changed the rates, a new record interval the ground's slope, or FM3 the ramp)
+                    a1 = a0 + sa * tau
+                    F_end = F + (s1 + s2 * tau) * tau
+                    if not cached:
+                        acc0, ab0 = rates(n, acc_c, floor, m_t, phase, x, a0, F)
+                        q0, dq0 = responses(n, top_row, x, acc0, ub, vb)
+                    if not cached or done + j == 0 or stribeck == 1:
+                        P0, dP0 = powers(n, floor, C_loc, m_t, phase, x, acc0, ab0, a0, sa, vb, F, s1)
+                    acc1, ab1 = rates(n, acc_c, floor, m_t, phase, x1, a1, F_end)
+                    P1, dP1 = powers(n, floor, C_loc, m_t, phase, x1, acc1, ab1, a1, sa, vb1, F_end,
+                                     s1 + 2.0 * s2 * tau)
                     energy += 0.5 * tau * (P0 + P1) + tau * tau / 12.0 * (dP0 - dP1)
+                    q1, dq1 = responses(n, top_row, x1, acc1, ub1, vb1)
+                    for c in ti.static(range(n + 3)):
+                        peak[c] = segment_peak(peak[c], q0[c], dq0[c], q1[c], dq1[c], tau)
+                    acc0, ab0, q0, dq0, P0, dP0 = acc1, ab1, q1, dq1, P1, dP1
+                    cached = not event
                     if phase == SLIP:
                         slip_time += tau
                     y, x, ub, vb = y1, x1, ub1, vb1
                     F = F_end
-                    a1 = a0 + sa * tau
                     if phase == STICK:
                         F = holding_force(n, floor, x, m_b, a1)
                     if event:
@@ -222,15 +232,15 @@ def simulate_kernel(
                             transitions += 1
                             phase = new_phase
                             y = modal(n, W, phase, x)
+                            lam_c, V_c, beta_c, cv_c, acc_c = load_phase(n, lam, V, beta, cv, A, b, phase)
+                            fac_h = modal_factors(n, lam_c, h)
+                            fac_h2 = modal_factors(n, lam_c, 0.5 * h)
                         if phase == SLIP:
                             F = sliding_force(mdl, d, 0.0, F_d, F_s, vs, dl)
                     done += tau
                     events += 1
-                    resp = response(n, A, x)
-                    peak = ti.max(peak, ti.abs(ti.Vector([ub, resp[0], resp[1], resp[2]])))
                     if slot >= 0 and row < hist.shape[1]:
-                        t = k * dt + j * h + done
-                        hist[slot, row, 0] = t
+                        hist[slot, row, 0] = k * dt + j * h + done
                         hist[slot, row, 1] = a1
                         hist[slot, row, 2] = ub
                         hist[slot, row, 3] = vb
@@ -247,10 +257,13 @@ def simulate_kernel(
                     anomalies += 1
         E_in = energy[0]
         E_out = kinetic_strain(n, floor, K, m_b, x, vb) + energy[1] + energy[2]
+        drift = 0.0
+        for c in ti.static(range(3, n + 3)):
+            drift = ti.max(drift, peak[c])
         out[i, 0] = peak[0]
         out[i, 1] = peak[1]
         out[i, 2] = peak[2]
-        out[i, 3] = peak[3]
+        out[i, 3] = drift
         out[i, 4] = ub
         out[i, 5] = slip_time
         out[i, 6] = transitions

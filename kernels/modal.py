@@ -36,6 +36,7 @@ class PhaseSystems:
     V: np.ndarray       # (2, 2n, n, 2)
     W: np.ndarray       # (2, n, 2n, 2)
     beta: np.ndarray    # (2, n, 2)
+    cv: np.ndarray      # (2, n, 2): (M_f r)^T V_rates, so (M_f r)^T u' = 2 Re(cv . y)
     floor: np.ndarray   # (3, n): masses m_i, r^T K_f, r^T C_f
     K: np.ndarray       # (n, n)
     C: np.ndarray       # (n, n)
@@ -86,6 +87,7 @@ def phase_systems(M_f: np.ndarray, K_f: np.ndarray, C_f: np.ndarray, m_b: float)
         V=np.array([_pack(m[1]) for m in modal]),
         W=np.array([_pack(m[2]) for m in modal]),
         beta=np.array([_pack(m[3]) for m in modal]),
+        cv=np.array([_pack(Mr @ m[1][n:]) for m in modal]),
         floor=floor, K=np.asarray(K_f, float), C=np.asarray(C_f, float))
 
 
@@ -96,4 +98,5 @@ def _rigid_block(m_b: float) -> PhaseSystems:
     return PhaseSystems(
         n=0, m_b=float(m_b), m_t=float(m_b), A=np.zeros((2, 2, 2)), b=np.zeros((2, 2)),
         lam=lam, V=np.zeros((2, 2, 1, 2)), W=np.zeros((2, 1, 2, 2)), beta=np.zeros((2, 1, 2)),
+        cv=np.zeros((2, 1, 2)),
         floor=np.zeros((3, 1)), K=np.zeros((1, 1)), C=np.zeros((1, 1)))

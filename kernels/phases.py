@@ -12,6 +12,7 @@ import taichi as ti
 
 from .modal import SLIP, STICK
 from .propagate import modal_advance, modal_factors, physical
+from .stribeck import stribeck_ramp
 
 TIME_TOL = 1e-11  # s: events are bracketed to this width (the paper asks for 1e-10 s)
 
@@ -43,44 +44,52 @@ def floor_moment(n: ti.template(), floor: ti.template(), v):
 
 
 @ti.func
-def advance(n: ti.template(), V: ti.template(), beta: ti.template(), floor: ti.template(),
+def advance(n: ti.template(), V_c, beta_c, floor: ti.template(),
             m_t: ti.f64, phase: ti.i32, fac, y0, x0, ub0: ti.f64, vb0: ti.f64,
-            F0: ti.f64, sF: ti.f64, a0: ti.f64, sa: ti.f64, tau: ti.f64):
+            F0: ti.f64, s1: ti.f64, s2: ti.f64, a0: ti.f64, sa: ti.f64, tau: ti.f64):
     """State after tau in `phase` with ground acceleration a0 + sa t and, in slip, friction
-    F0 + sF t. Stick is driven by ug'', slip only by F (kernels/modal.py)."""
-    u0, s = F0, sF
+    F0 + s1 t + s2 t^2. Stick is driven by ug'', slip only by F (kernels/modal.py)."""
+    u0, u1, u2 = F0, s1, s2
     if phase == STICK:
-        u0, s = a0, sa
-    y1 = modal_advance(n, fac, beta, phase, y0, u0, s)
-    x1 = physical(n, V, phase, y1)
+        u0, u1, u2 = a0, sa, 0.0
+    y1 = modal_advance(n, fac, beta_c, y0, u0, u1, u2)
+    x1 = physical(n, V_c, y1)
     ub, vb = ub0, 0.0
     if phase == SLIP:
+        t2, t3 = tau * tau, tau ** 3
+        impulse = F0 * tau + 0.5 * s1 * t2 + s2 * t3 / 3.0
+        moment = 0.5 * F0 * t2 + s1 * t3 / 6.0 + s2 * t2 * t2 / 12.0
         dp = floor_momentum(n, floor, x1) - floor_momentum(n, floor, x0)
         dq = floor_moment(n, floor, x1) - floor_moment(n, floor, x0) - floor_momentum(n, floor, x0) * tau
-        vb = vb0 - (dp + F0 * tau + 0.5 * sF * tau * tau) / m_t - (a0 * tau + 0.5 * sa * tau * tau)
-        ub = (ub0 + vb0 * tau - (dq + 0.5 * F0 * tau * tau + sF * tau ** 3 / 6.0) / m_t
-              - (0.5 * a0 * tau * tau + sa * tau ** 3 / 6.0))
+        vb = vb0 - (dp + impulse) / m_t - (a0 * tau + 0.5 * sa * t2)
+        ub = ub0 + vb0 * tau - (dq + moment) / m_t - (0.5 * a0 * t2 + sa * t3 / 6.0)
     return y1, x1, ub, vb
 
 
 @ti.func
-def slip_sensitivity(n: ti.template(), V: ti.template(), beta: ti.template(), floor: ti.template(),
-                     m_t: ti.f64, tau: ti.f64, fac):
-    """d(state after tau)/d(sF) in slip: the state is affine in the friction ramp sF."""
-    dy = modal_advance(n, fac, beta, SLIP, ti.Matrix.zero(ti.f64, n, 2), 0.0, 1.0)
-    dx = physical(n, V, SLIP, dy)
-    dvb = -(floor_momentum(n, floor, dx) + 0.5 * tau * tau) / m_t
-    dub = -(floor_moment(n, floor, dx) + tau ** 3 / 6.0) / m_t
-    return dy, dx, dub, dvb
+def rates(n: ti.template(), acc_c, floor: ti.template(), m_t: ti.f64, phase: ti.i32, x,
+          ag: ti.f64, F: ti.f64):
+    """Floor accelerations u'' (rel. base) and the base acceleration ub''."""
+    u_in = ag
+    if phase == SLIP:
+        u_in = F
+    acc = ti.Vector.zero(ti.f64, n)
+    for i in ti.static(range(n)):
+        acc[i] = acc_c[i, 2 * n] * u_in
+        for j in ti.static(range(2 * n)):
+            acc[i] += acc_c[i, j] * x[j]
+    ab = 0.0
+    if phase == SLIP:
+        ab = -(floor_mass_sum(n, floor, acc) + F) / m_t - ag
+    return acc, ab
 
 
 @ti.func
-def halt_ramp(phase: ti.i32, stribeck: ti.i32, d: ti.f64, F0: ti.f64, F_s: ti.f64, tau: ti.f64) -> ti.f64:
-    """Friction ramp of a slip that halts after tau: under FM3 F reaches d F_s as v -> 0."""
-    sF = 0.0
-    if phase == SLIP and stribeck == 1:
-        sF = (d * F_s - F0) / tau
-    return sF
+def floor_mass_sum(n: ti.template(), floor: ti.template(), v):
+    p = 0.0
+    for i in ti.static(range(n)):
+        p += floor[0, i] * v[i]
+    return p
 
 
 @ti.func
@@ -93,36 +102,93 @@ def event_g(n: ti.template(), floor: ti.template(), m_b: ti.f64, phase: ti.i32, 
 
 
 @ti.func
-def locate_event(n: ti.template(), lam: ti.template(), V: ti.template(), beta: ti.template(),
-                 floor: ti.template(), m_b: ti.f64, m_t: ti.f64, phase: ti.i32, stribeck: ti.i32,
-                 y0, x0, ub0: ti.f64, vb0: ti.f64, F0: ti.f64, a0: ti.f64, sa: ti.f64,
-                 d: ti.f64, F_s: ti.f64, hi: ti.f64, ghi: ti.f64) -> ti.f64:
-    """The event time in (0, hi] given g(hi) >= 0: Illinois false position on a bracket,
-    bisecting every fourth step (and while no g < 0 is known) so the bracket at least halves."""
+def event_slope(n: ti.template(), floor: ti.template(), m_b: ti.f64, phase: ti.i32, x, acc,
+                ab: ti.f64, sa: ti.f64, d: ti.f64) -> ti.f64:
+    """dg/dt (under FM3 a halt's dependence through the friction ramp is left out: the
+    bracket keeps the search safe)."""
+    dg = -d * ab
+    if phase == STICK:
+        dg = -m_b * sa
+        for i in ti.static(range(n)):
+            dg += floor[1, i] * x[n + i] + floor[2, i] * acc[i]
+        dg *= d
+    return dg
+
+
+@ti.func
+def hermite_root(g0: ti.f64, dg0: ti.f64, g1: ti.f64, dg1: ti.f64, tau: ti.f64) -> ti.f64:
+    """A first guess of the event time: the root in (0, tau] of the cubic Hermite
+    interpolant of g, by Newton from tau (where g >= 0) on the cubic, kept in (0, tau]."""
+    c1 = tau * dg0
+    c2 = 3.0 * (g1 - g0) - tau * (2.0 * dg0 + dg1)
+    c3 = 2.0 * (g0 - g1) + tau * (dg0 + dg1)
+    theta = 1.0
+    for _ in range(8):
+        p = g0 + theta * (c1 + theta * (c2 + theta * c3))
+        dp = c1 + theta * (2.0 * c2 + 3.0 * theta * c3)
+        if dp <= 0.0:
+            break
+        theta = ti.min(ti.max(theta - p / dp, 1e-3), 1.0)
+    return theta * tau
+
+
+@ti.func
+def halt_ramp(n: ti.template(), lam_c, beta_c, cv_c, floor: ti.template(), m_t: ti.f64,
+              phase: ti.i32, stribeck: ti.i32, fac, y0, x0, vb0: ti.f64, F0: ti.f64, a0: ti.f64,
+              sa: ti.f64, t: ti.f64, d: ti.f64, F_d: ti.f64, F_s: ti.f64, vs: ti.f64, dl: ti.f64,
+              F_N: ti.f64):
+    """Friction ramp (s1, s2) of a slip that halts after t: constant under FM1/FM2; under FM3
+    collocated with F(t) = d F_s (kernels/stribeck.py)."""
+    s1, s2 = 0.0, 0.0
+    if phase == SLIP and stribeck == 1:
+        fac_mid = modal_factors(n, lam_c, 0.5 * t)
+        s1, s2, slid = stribeck_ramp(n, cv_c, beta_c, fac_mid, fac, y0, floor_momentum(n, floor, x0),
+                                     vb0, F0, a0, sa, t, m_t, d, F_d, F_s, vs, dl, F_N, 1)
+    return s1, s2
+
+
+@ti.func
+def locate_event(n: ti.template(), lam_c, V_c, beta_c, cv_c, acc_c, floor: ti.template(),
+                 m_b: ti.f64, m_t: ti.f64, phase: ti.i32, stribeck: ti.i32, y0, x0, ub0: ti.f64,
+                 vb0: ti.f64, F0: ti.f64, a0: ti.f64, sa: ti.f64, d: ti.f64, F_d: ti.f64,
+                 F_s: ti.f64, vs: ti.f64, dl: ti.f64, F_N: ti.f64, hi: ti.f64,
+                 x1, vb1: ti.f64, F1: ti.f64) -> ti.f64:
+    """The event time in (0, hi], given g(hi) >= 0 at the trial end state (x1, vb1, F1):
+    Newton steps from a cubic Hermite guess, safeguarded by the bracket (Numerical Recipes'
+    rtsafe: bisect where Newton would leave it or converges slowly).
+    A slip that has just begun has g(0) = 0: bisection finds where the base is seen moving."""
+    acc0, ab0 = rates(n, acc_c, floor, m_t, phase, x0, a0, F0)
+    acc1, ab1 = rates(n, acc_c, floor, m_t, phase, x1, a0 + sa * hi, F1)
+    g0 = event_g(n, floor, m_b, phase, x0, vb0, a0, d, F_s)
+    t = hermite_root(g0, event_slope(n, floor, m_b, phase, x0, acc0, ab0, sa, d),
+                     event_g(n, floor, m_b, phase, x1, vb1, a0 + sa * hi, d, F_s),
+                     event_slope(n, floor, m_b, phase, x1, acc1, ab1, sa, d), hi)
     lo = 0.0
-    glo = event_g(n, floor, m_b, phase, x0, vb0, a0, d, F_s)
-    side = 0
-    it = 0
-    while hi - lo > TIME_TOL and it < 200:
-        m = 0.5 * (lo + hi)
-        if glo < 0.0 and it % 4 != 3:
-            m_fp = hi - ghi * (hi - lo) / (ghi - glo)
-            if lo < m_fp and m_fp < hi:
-                m = m_fp
-        fac = modal_factors(n, lam, phase, m)
-        sF = halt_ramp(phase, stribeck, d, F0, F_s, m)
-        y_m, x_m, ub_m, vb_m = advance(n, V, beta, floor, m_t, phase, fac, y0, x0, ub0, vb0,
-                                       F0, sF, a0, sa, m)
-        gm = event_g(n, floor, m_b, phase, x_m, vb_m, a0 + sa * m, d, F_s)
-        if gm >= 0.0:
-            hi, ghi = m, gm
-            if side == 1:
-                glo *= 0.5
-            side = 1
+    have_lo = g0 < 0.0
+    step, step_old = hi, hi
+    for it in range(100):
+        fac = modal_factors(n, lam_c, t)
+        s1, s2 = halt_ramp(n, lam_c, beta_c, cv_c, floor, m_t, phase, stribeck, fac, y0, x0, vb0,
+                           F0, a0, sa, t, d, F_d, F_s, vs, dl, F_N)
+        y_t, x_t, ub_t, vb_t = advance(n, V_c, beta_c, floor, m_t, phase, fac, y0, x0, ub0, vb0,
+                                       F0, s1, s2, a0, sa, t)
+        acc_t, ab_t = rates(n, acc_c, floor, m_t, phase, x_t, a0 + sa * t, F0 + (s1 + s2 * t) * t)
+        g = event_g(n, floor, m_b, phase, x_t, vb_t, a0 + sa * t, d, F_s)
+        dg = event_slope(n, floor, m_b, phase, x_t, acc_t, ab_t, sa, d)
+        if g >= 0.0:
+            hi = t
         else:
-            lo, glo = m, gm
-            if side == -1:
-                ghi *= 0.5
-            side = -1
-        it += 1
-    return hi
+            lo = t
+            have_lo = True
+        if ti.abs(step) < TIME_TOL or hi - lo < TIME_TOL:
+            break
+        newton = t - g / dg if dg != 0.0 else hi + 1.0
+        step_old = step
+        if (not have_lo or not (newton > lo and newton < hi)
+                or ti.abs(2.0 * g) > ti.abs(step_old * dg)):
+            step = 0.5 * (hi - lo)
+            t = lo + step
+        else:
+            step = t - newton
+            t = newton
+    return t

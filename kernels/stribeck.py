@@ -1,0 +1,81 @@
+"""FM3 sliding: the friction force depends on the base speed (eq. 3), so a slip segment is not
+linear. Over a segment the force is taken as a quadratic in time, F0 + s1 t + s2 t^2, fixed by
+collocation: at the segment's middle and end it equals the Stribeck law of the base speed
+there (a Lobatto IIIA-type rule, fourth order). Everything else stays in closed form: the base
+speed at any t is affine in (s1, s2), so the collocation is a 2 x 2 Newton solve on scalars.
+A slip that halts at the segment's end has F = d F_s there (the law at v -> 0) and only the
+middle value is solved for.
+"""
+import taichi as ti
+
+from .friction import FM3, sliding_force, sliding_force_slope
+from .propagate import cmul, modal_advance, real_dot
+
+NEWTON_ITERATIONS = 12
+
+
+@ti.func
+def ramp(F0: ti.f64, F_mid: ti.f64, F_end: ti.f64, tau: ti.f64):
+    """(s1, s2) of the quadratic through F0, F_mid at tau / 2 and F_end at tau."""
+    return (4.0 * F_mid - 3.0 * F0 - F_end) / tau, 2.0 * (F0 - 2.0 * F_mid + F_end) / (tau * tau)
+
+
+@ti.func
+def speed_affine(n: ti.template(), fac, cv_c, beta_c, y0, p0: ti.f64, vb0: ti.f64, F0: ti.f64,
+                 a0: ti.f64, sa: ti.f64, t: ti.f64, m_t: ti.f64):
+    """The base speed after t of slip as A + B1 s1 + B2 s2 (momentum balance,
+    kernels/phases.py); p0 = (M_f r)^T u' at the start."""
+    p = real_dot(n, cv_c, modal_advance(n, fac, beta_c, y0, F0, 0.0, 0.0))
+    p1, p2 = 0.0, 0.0  # d(M_f r)^T u' / ds1, / ds2
+    for k in ti.static(range(n)):
+        b2 = cmul(beta_c[k, 0], beta_c[k, 1], fac[k, 4], fac[k, 5])
+        b3 = cmul(beta_c[k, 0], beta_c[k, 1], fac[k, 6], fac[k, 7])
+        p1 += 2.0 * (cv_c[k, 0] * b2[0] - cv_c[k, 1] * b2[1])
+        p2 += 4.0 * (cv_c[k, 0] * b3[0] - cv_c[k, 1] * b3[1])
+    A = vb0 - (p - p0 + F0 * t) / m_t - (a0 * t + 0.5 * sa * t * t)
+    return A, -(p1 + 0.5 * t * t) / m_t, -(p2 + t ** 3 / 3.0) / m_t
+
+
+@ti.func
+def stribeck_ramp(n: ti.template(), cv_c, beta_c, fac_mid, fac_end, y0, p0: ti.f64, vb0: ti.f64,
+                  F0: ti.f64, a0: ti.f64, sa: ti.f64, tau: ti.f64, m_t: ti.f64, d: ti.f64,
+                  F_d: ti.f64, F_s: ti.f64, vs: ti.f64, dl: ti.f64, F_N: ti.f64, halting: ti.i32):
+    """(s1, s2, slid): the collocated friction ramp over a slip segment of length tau.
+    slid is False when the base would halt inside the segment (an event for the caller).
+    With halting = 1 the segment ends at the halt: F(tau) = d F_s."""
+    Am, B1m, B2m = speed_affine(n, fac_mid, cv_c, beta_c, y0, p0, vb0, F0, a0, sa, 0.5 * tau, m_t)
+    Ae, B1e, B2e = speed_affine(n, fac_end, cv_c, beta_c, y0, p0, vb0, F0, a0, sa, tau, m_t)
+    # d(speed)/d(F_mid), d(speed)/d(F_end) through (s1, s2)
+    jm_m, jm_e = (4.0 * B1m - 4.0 * B2m / tau) / tau, (-B1m + 2.0 * B2m / tau) / tau
+    je_m, je_e = (4.0 * B1e - 4.0 * B2e / tau) / tau, (-B1e + 2.0 * B2e / tau) / tau
+    F_mid, F_end = F0, F0
+    if halting == 1:
+        F_end = d * F_s
+    slid = True
+    for _ in range(NEWTON_ITERATIONS):
+        s1, s2 = ramp(F0, F_mid, F_end, tau)
+        v_mid = Am + B1m * s1 + B2m * s2
+        v_end = Ae + B1e * s1 + B2e * s2
+        if d * v_mid <= 0.0 or (halting == 0 and d * v_end <= 0.0):
+            slid = False
+            if halting == 1:
+                F_mid = d * F_s  # past the halt: the law's limit at v -> 0
+            break
+        R_mid = F_mid - sliding_force(FM3, d, v_mid, F_d, F_s, vs, dl)
+        k_mid = sliding_force_slope(FM3, d, v_mid, F_d, F_s, vs, dl)
+        J11 = 1.0 - k_mid * jm_m
+        if halting == 1:
+            F_mid -= R_mid / J11
+            if ti.abs(R_mid) < 1e-13 * F_N:
+                break
+        else:
+            R_end = F_end - sliding_force(FM3, d, v_end, F_d, F_s, vs, dl)
+            k_end = sliding_force_slope(FM3, d, v_end, F_d, F_s, vs, dl)
+            J12, J21, J22 = -k_mid * jm_e, -k_end * je_m, 1.0 - k_end * je_e
+            det = J11 * J22 - J12 * J21
+            F_mid -= (R_mid * J22 - R_end * J12) / det
+            F_end -= (J11 * R_end - J21 * R_mid) / det
+            if ti.abs(R_mid) + ti.abs(R_end) < 1e-13 * F_N:
+                break
+    s1, s2 = ramp(F0, F_mid, F_end, tau)
+    return s1, s2, slid
