@@ -16,8 +16,8 @@ import taichi as ti
 
 from .friction import FM3, breakaway_force, sliding_force
 from .modal import SLIP, STICK
-from .phases import (advance, event_g, floor_mass_sum, floor_momentum, halt_ramp, holding_force,
-                     locate_event, rates)
+from .phases import (advance, event_g, floor_mass_sum, floor_momentum, holding_force, locate_event,
+                     rates)
 from .propagate import load_phase, modal, modal_factors
 from .stribeck import stribeck_ramp
 
@@ -97,6 +97,17 @@ def segment_peak(peak: ti.f64, q0: ti.f64, dq0: ti.f64, q1: ti.f64, dq1: ti.f64,
     return peak
 
 
+@ti.func
+def phase_factors(n: ti.template(), fac_phases, p: ti.i32):
+    full = ti.Matrix.zero(ti.f64, n, 8)
+    half = ti.Matrix.zero(ti.f64, n, 8)
+    for kk in ti.static(range(n)):
+        for c in ti.static(range(8)):
+            full[kk, c] = fac_phases[2 * p * n + kk, c]
+            half[kk, c] = fac_phases[(2 * p + 1) * n + kk, c]
+    return full, half
+
+
 @ti.kernel
 def simulate_kernel(
         n: ti.template(), substeps: ti.i32, g: ti.f64, m_b: ti.f64, m_t: ti.f64,
@@ -130,13 +141,22 @@ def simulate_kernel(
             for c in ti.static(range(n)):
                 C_loc[a, c] = C[a, c]
 
+        # full- and half-segment factors of both phases (half segments: FM3 collocation)
+        fac_phases = ti.Matrix.zero(ti.f64, 4 * n, 8)
+        for p in ti.static(range(2)):
+            lam_p, V_p, beta_p, cv_p, acc_p = load_phase(n, lam, V, beta, cv, A, b, p)
+            for half in ti.static(range(2)):
+                f = modal_factors(n, lam_p, h / (1.0 + half))
+                for kk in ti.static(range(n)):
+                    for c in ti.static(range(8)):
+                        fac_phases[(2 * p + half) * n + kk, c] = f[kk, c]
         phase = STICK
         lam_c, V_c, beta_c, cv_c, acc_c = load_phase(n, lam, V, beta, cv, A, b, phase)
-        fac_h = modal_factors(n, lam_c, h)  # full-segment factors of the current phase
-        fac_h2 = modal_factors(n, lam_c, 0.5 * h)  # and of half a segment (FM3 collocation)
+        fac_h, fac_h2 = phase_factors(n, fac_phases, phase)
         y = ti.Matrix.zero(ti.f64, n, 2)
         x = ti.Vector.zero(ti.f64, 2 * n)
         ub, vb, d, F = 0.0, 0.0, 0.0, 0.0  # F: friction force (in stick: the holding force)
+        dF = 0.0  # dF/dt at the end of the last slip segment: FM3's first guess for the next
         peak = ti.Vector.zero(ti.f64, n + 3)  # |ub|, |u_top|, |a_top|, |drift| of each storey
         energy = ti.Vector.zero(ti.f64, 3)  # input, viscous, friction
         slip_time = 0.0
@@ -171,7 +191,7 @@ def simulate_kernel(
                     if stribeck == 1 and phase == SLIP:
                         s1, s2, slid = stribeck_ramp(n, cv_c, beta_c, fac_mid, fac, y,
                                                      floor_momentum(n, floor, x), vb, F, a0, sa,
-                                                     tau, m_t, d, F_d, F_s, vs, dl, F_N, 0)
+                                                     tau, m_t, d, F_d, F_s, vs, dl, F_N, 0, dF)
                     y1, x1, ub1, vb1 = advance(n, V_c, beta_c, floor, m_t, phase, fac, y, x, ub, vb,
                                                F, s1, s2, a0, sa, tau)
                     if phase == STICK:
@@ -180,14 +200,10 @@ def simulate_kernel(
                     g1 = event_g(n, floor, m_b, phase, x1, vb1, a0 + sa * tau, d, F_s)
                     if g1 > 0.0 or (phase == SLIP and (g1 == 0.0 or not slid)):
                         event = True
-                        tau = locate_event(n, lam_c, V_c, beta_c, cv_c, acc_c, floor, m_b, m_t,
-                                           phase, stribeck, y, x, ub, vb, F, a0, sa, d, F_d, F_s,
-                                           vs, dl, F_N, tau, x1, vb1, F + (s1 + s2 * tau) * tau)
-                        fac = modal_factors(n, lam_c, tau)
-                        s1, s2 = halt_ramp(n, lam_c, beta_c, cv_c, floor, m_t, phase, stribeck, fac,
-                                           y, x, vb, F, a0, sa, tau, d, F_d, F_s, vs, dl, F_N)
-                        y1, x1, ub1, vb1 = advance(n, V_c, beta_c, floor, m_t, phase, fac, y, x, ub,
-                                                   vb, F, s1, s2, a0, sa, tau)
+                        tau, y1, x1, ub1, vb1, s1, s2 = locate_event(
+                            n, lam_c, V_c, beta_c, cv_c, acc_c, floor, m_b, m_t, phase, stribeck,
+                            y, x, ub, vb, F, a0, sa, d, F_d, F_s, vs, dl, F_N, tau, x1, vb1,
+                            F + (s1 + s2 * tau) * tau)
                     # energy and peaks over the segment, in the phase it ran in
                     # (the start values are the last segment's end values unless an event
                     # changed the rates, a new record interval the ground's slope, or FM3 the ramp)
@@ -211,6 +227,7 @@ def simulate_kernel(
                         slip_time += tau
                     y, x, ub, vb = y1, x1, ub1, vb1
                     F = F_end
+                    dF = s1 + 2.0 * s2 * tau
                     if phase == STICK:
                         F = holding_force(n, floor, x, m_b, a1)
                     if event:
@@ -233,10 +250,10 @@ def simulate_kernel(
                             phase = new_phase
                             y = modal(n, W, phase, x)
                             lam_c, V_c, beta_c, cv_c, acc_c = load_phase(n, lam, V, beta, cv, A, b, phase)
-                            fac_h = modal_factors(n, lam_c, h)
-                            fac_h2 = modal_factors(n, lam_c, 0.5 * h)
+                            fac_h, fac_h2 = phase_factors(n, fac_phases, phase)
                         if phase == SLIP:
                             F = sliding_force(mdl, d, 0.0, F_d, F_s, vs, dl)
+                            dF = 0.0
                     done += tau
                     events += 1
                     if slot >= 0 and row < hist.shape[1]:

@@ -21,21 +21,21 @@ def breakaway_force(model: ti.i32, mu_d: ti.f64, mu_s: ti.f64, F_N: ti.f64) -> t
 
 
 @ti.func
-def sliding_force(model: ti.i32, d: ti.f64, v: ti.f64, F_d: ti.f64, F_s: ti.f64,
-                  v_s: ti.f64, delta: ti.f64) -> ti.f64:
-    """F while sliding: d F_d for FM1/FM2 (eqs. 1-2), Stribeck decay from F_s to F_d for FM3 (eq. 3)."""
-    F = d * F_d
-    if model == FM3:
-        F = d * (F_d + (F_s - F_d) * ti.exp(-ti.pow(ti.abs(v / v_s), delta)))
-    return F
+def stribeck_force(d: ti.f64, v: ti.f64, F_d: ti.f64, F_s: ti.f64, v_s: ti.f64, delta: ti.f64):
+    """FM3 while sliding in direction d = sgn(v) (eq. 3): the force and its slope dF/dv."""
+    z = ti.abs(v / v_s)
+    zd = z  # delta = 1 (the paper's value) needs no pow
+    if delta != 1.0:
+        zd = ti.pow(z, delta)
+    decay = (F_s - F_d) * ti.exp(-zd)
+    return d * (F_d + decay), -decay * delta * zd / ti.max(z, 1e-300) / v_s
 
 
 @ti.func
-def sliding_force_slope(model: ti.i32, d: ti.f64, v: ti.f64, F_d: ti.f64, F_s: ti.f64,
-                        v_s: ti.f64, delta: ti.f64) -> ti.f64:
-    """dF/dv while sliding in direction d (zero for FM1/FM2)."""
-    slope = 0.0
+def sliding_force(model: ti.i32, d: ti.f64, v: ti.f64, F_d: ti.f64, F_s: ti.f64,
+                  v_s: ti.f64, delta: ti.f64) -> ti.f64:
+    """F while sliding: d F_d for FM1/FM2 (eqs. 1-2), Stribeck decay from F_s to F_d for FM3."""
+    F = d * F_d
     if model == FM3:
-        z = ti.abs(v / v_s)
-        slope = -(F_s - F_d) * ti.exp(-ti.pow(z, delta)) * delta * ti.pow(z, delta - 1.0) / v_s
-    return slope
+        F, slope = stribeck_force(d, v, F_d, F_s, v_s, delta)
+    return F

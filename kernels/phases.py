@@ -143,7 +143,7 @@ def halt_ramp(n: ti.template(), lam_c, beta_c, cv_c, floor: ti.template(), m_t: 
     if phase == SLIP and stribeck == 1:
         fac_mid = modal_factors(n, lam_c, 0.5 * t)
         s1, s2, slid = stribeck_ramp(n, cv_c, beta_c, fac_mid, fac, y0, floor_momentum(n, floor, x0),
-                                     vb0, F0, a0, sa, t, m_t, d, F_d, F_s, vs, dl, F_N, 1)
+                                     vb0, F0, a0, sa, t, m_t, d, F_d, F_s, vs, dl, F_N, 1, 0.0)
     return s1, s2
 
 
@@ -152,8 +152,9 @@ def locate_event(n: ti.template(), lam_c, V_c, beta_c, cv_c, acc_c, floor: ti.te
                  m_b: ti.f64, m_t: ti.f64, phase: ti.i32, stribeck: ti.i32, y0, x0, ub0: ti.f64,
                  vb0: ti.f64, F0: ti.f64, a0: ti.f64, sa: ti.f64, d: ti.f64, F_d: ti.f64,
                  F_s: ti.f64, vs: ti.f64, dl: ti.f64, F_N: ti.f64, hi: ti.f64,
-                 x1, vb1: ti.f64, F1: ti.f64) -> ti.f64:
-    """The event time in (0, hi], given g(hi) >= 0 at the trial end state (x1, vb1, F1):
+                 x1, vb1: ti.f64, F1: ti.f64):
+    """The event time in (0, hi], given g(hi) >= 0 at the trial end state (x1, vb1, F1), and
+    the state there (y, x, ub, vb) with the friction ramp (s1, s2) that led to it:
     Newton steps from a cubic Hermite guess, safeguarded by the bracket (Numerical Recipes'
     rtsafe: bisect where Newton would leave it or converges slowly).
     A slip that has just begun has g(0) = 0: bisection finds where the base is seen moving."""
@@ -166,6 +167,8 @@ def locate_event(n: ti.template(), lam_c, V_c, beta_c, cv_c, acc_c, floor: ti.te
     lo = 0.0
     have_lo = g0 < 0.0
     step, step_old = hi, hi
+    y_t, x_t, ub_t, vb_t = y0, x0, ub0, vb0
+    s1, s2 = 0.0, 0.0
     for it in range(100):
         fac = modal_factors(n, lam_c, t)
         s1, s2 = halt_ramp(n, lam_c, beta_c, cv_c, floor, m_t, phase, stribeck, fac, y0, x0, vb0,
@@ -191,4 +194,4 @@ def locate_event(n: ti.template(), lam_c, V_c, beta_c, cv_c, acc_c, floor: ti.te
         else:
             step = t - newton
             t = newton
-    return t
+    return t, y_t, x_t, ub_t, vb_t, s1, s2

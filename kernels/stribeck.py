@@ -8,7 +8,7 @@ middle value is solved for.
 """
 import taichi as ti
 
-from .friction import FM3, sliding_force, sliding_force_slope
+from .friction import stribeck_force
 from .propagate import cmul, modal_advance, real_dot
 
 NEWTON_ITERATIONS = 12
@@ -39,16 +39,18 @@ def speed_affine(n: ti.template(), fac, cv_c, beta_c, y0, p0: ti.f64, vb0: ti.f6
 @ti.func
 def stribeck_ramp(n: ti.template(), cv_c, beta_c, fac_mid, fac_end, y0, p0: ti.f64, vb0: ti.f64,
                   F0: ti.f64, a0: ti.f64, sa: ti.f64, tau: ti.f64, m_t: ti.f64, d: ti.f64,
-                  F_d: ti.f64, F_s: ti.f64, vs: ti.f64, dl: ti.f64, F_N: ti.f64, halting: ti.i32):
-    """(s1, s2, slid): the collocated friction ramp over a slip segment of length tau.
-    slid is False when the base would halt inside the segment (an event for the caller).
-    With halting = 1 the segment ends at the halt: F(tau) = d F_s."""
+                  F_d: ti.f64, F_s: ti.f64, vs: ti.f64, dl: ti.f64, F_N: ti.f64, halting: ti.i32,
+                  dF_guess: ti.f64):
+    """(s1, s2, slid): the collocated friction ramp over a slip segment of length tau, from
+    a first guess of slope dF_guess. slid is False when the base would halt inside the
+    segment (an event for the caller). With halting = 1 the segment ends at the halt:
+    F(tau) = d F_s."""
     Am, B1m, B2m = speed_affine(n, fac_mid, cv_c, beta_c, y0, p0, vb0, F0, a0, sa, 0.5 * tau, m_t)
     Ae, B1e, B2e = speed_affine(n, fac_end, cv_c, beta_c, y0, p0, vb0, F0, a0, sa, tau, m_t)
     # d(speed)/d(F_mid), d(speed)/d(F_end) through (s1, s2)
     jm_m, jm_e = (4.0 * B1m - 4.0 * B2m / tau) / tau, (-B1m + 2.0 * B2m / tau) / tau
     je_m, je_e = (4.0 * B1e - 4.0 * B2e / tau) / tau, (-B1e + 2.0 * B2e / tau) / tau
-    F_mid, F_end = F0, F0
+    F_mid, F_end = F0 + 0.5 * dF_guess * tau, F0 + dF_guess * tau
     if halting == 1:
         F_end = d * F_s
     slid = True
@@ -61,16 +63,16 @@ def stribeck_ramp(n: ti.template(), cv_c, beta_c, fac_mid, fac_end, y0, p0: ti.f
             if halting == 1:
                 F_mid = d * F_s  # past the halt: the law's limit at v -> 0
             break
-        R_mid = F_mid - sliding_force(FM3, d, v_mid, F_d, F_s, vs, dl)
-        k_mid = sliding_force_slope(FM3, d, v_mid, F_d, F_s, vs, dl)
+        law_mid, k_mid = stribeck_force(d, v_mid, F_d, F_s, vs, dl)
+        R_mid = F_mid - law_mid
         J11 = 1.0 - k_mid * jm_m
         if halting == 1:
             F_mid -= R_mid / J11
             if ti.abs(R_mid) < 1e-13 * F_N:
                 break
         else:
-            R_end = F_end - sliding_force(FM3, d, v_end, F_d, F_s, vs, dl)
-            k_end = sliding_force_slope(FM3, d, v_end, F_d, F_s, vs, dl)
+            law_end, k_end = stribeck_force(d, v_end, F_d, F_s, vs, dl)
+            R_end = F_end - law_end
             J12, J21, J22 = -k_mid * jm_e, -k_end * je_m, 1.0 - k_end * je_e
             det = J11 * J22 - J12 * J21
             F_mid -= (R_mid * J22 - R_end * J12) / det

@@ -1,0 +1,240 @@
+"""The stickslip command: `run` (one simulation, or a cases file) and `bench`.
+
+Bad input (InputError, a missing or unwritable file) ends with one line on stderr,
+`stickslip: error: ...`, and exit code 2, never a traceback.
+"""
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+import json
+import math
+import numbers
+import os
+import sys
+import time
+
+# stdout carries results (one JSON object a line for bench --json): no Taichi banner there.
+os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "False")
+
+import pandas as pd  # noqa: E402
+
+from kernels.batch import DEFAULT_SUBSTEPS  # noqa: E402
+from kernels.engine import ensure_taichi  # noqa: E402
+
+from .errors import InputError  # noqa: E402
+from .records import find_record  # noqa: E402
+from .runs import (  # noqa: E402
+    BENCH_BUILDING, BENCH_DURATION, BENCH_RECORD, CASE_COLUMNS, LaunchReport, SimulationParams,
+    SingleRun, benchmark, blame, check_folder, read_cases, run_cases, run_single, write_csv)
+
+# (column, label, unit) of the single-run table
+PEAK_LINES = (
+    ("base_disp_max", "peak base displacement", "m"),
+    ("top_disp_max", "peak top floor displacement (rel. base)", "m"),
+    ("top_acc_max", "peak top floor absolute acceleration", "m/s^2"),
+    ("drift_max", "peak storey drift", "m"),
+    ("base_disp_residual", "residual base displacement", "m"),
+    ("slip_time", "slip time", "s"),
+    ("transitions", "stick/slip transitions", ""),
+    ("reversals", "slip reversals without sticking", ""),
+    ("energy_error", "energy balance error (relative)", ""),
+)
+BENCH_MODELS = ("FM1", "FM2", "FM3")
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    with contextlib.redirect_stdout(io.StringIO()):  # ti.init prints "Starting on arch=..."
+        ensure_taichi()
+    try:
+        args.command(args)
+    except InputError as exc:
+        _fail(str(exc))
+    except OSError as exc:  # a cases file not found, an --out folder that does not exist
+        _fail(f"{exc.filename}: {exc.strerror}" if exc.filename else str(exc))
+    return 0
+
+
+def _fail(message: str):
+    print(f"stickslip: error: {' '.join(message.split())}", file=sys.stderr)  # always one line
+    raise SystemExit(2)
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="stickslip", description="Event-accurate stick-slip simulation of buildings on "
+        "sliding isolators under the friction models FM1, FM2 and FM3.")
+    commands = parser.add_subparsers(required=True, metavar="COMMAND")
+    run = commands.add_parser(
+        "run", help="one simulation, or every row of a cases file",
+        description="One simulation from the flags, or (with --cases) one per row of a CSV "
+        "file whose columns are named like the flags; missing columns and empty cells take "
+        "the flags' values.")
+    _add_case_flags(run)
+    run.add_argument("--cases", metavar="FILE.csv", help="run every row of this CSV file")
+    run.add_argument("--out", metavar="RESULTS.csv", help="where --cases writes its results")
+    run.add_argument("--history", metavar="FILE.csv",
+                     help="write the time history of a single run to this CSV file")
+    run.set_defaults(command=_run)
+    bench = commands.add_parser(
+        "bench", help="engine throughput and accuracy on the paper's 4-storey building",
+        description=f"{BENCH_BUILDING} under the first {BENCH_DURATION:g} s of a record, "
+        "FM1, FM2 and FM3 with randomised mu_d, mu_s/mu_d and scale; each model's peaks are "
+        "checked against the reference solver on --check sampled simulations.")
+    bench.add_argument("--record", default=BENCH_RECORD, metavar="SPEC",
+                       help="record path or name (default %(default)s, found through "
+                            "STICKSLIP_RECORDS)")
+    bench.add_argument("--n", type=_count(1), default=10_000,
+                       help="simulations per model (default %(default)s)")
+    bench.add_argument("--check", type=_count(0), default=5,
+                       help="simulations per model checked against the reference solver "
+                            "(default %(default)s)")
+    bench.add_argument("--seed", type=int, default=0, help="random seed (default %(default)s)")
+    bench.add_argument("--json", action="store_true", help="one JSON object per model")
+    bench.set_defaults(command=_bench)
+    return parser
+
+
+def _add_case_flags(parser: argparse.ArgumentParser) -> None:
+    d = SimulationParams()
+    add = parser.add_argument
+    add("--building", default=d.building, help="preset (paper-4story, paper-sdof:T=0.5, "
+        "rigid-block[:m=1000]) or building TOML file (default %(default)s)")
+    add("--record", help="record file path, or a record name looked up in STICKSLIP_RECORDS "
+        "then records/ (required)")
+    add("--dt", type=float, help="time step (s) for record files that state none")
+    add("--units", help="record units for files that state none: g, cm/s^2 or m/s^2")
+    add("--scale", type=float, default=d.scale, help="factor on the record (default %(default)s)")
+    add("--duration", type=float, help="seconds of the record to run (default: all of it)")
+    add("--model", default=d.model, help="FM1, FM2, FM3 or fixed (default %(default)s)")
+    add("--mu-d", type=float, default=d.mu_d, help="dynamic friction coefficient "
+        "(default %(default)s)")
+    add("--mu-s", type=float, help="static (breakaway) coefficient, required for FM2 and FM3; "
+        "FM1 uses mu_d")
+    add("--v-s", type=float, default=d.v_s, help="Stribeck velocity (m/s), FM3 "
+        "(default %(default)s)")
+    add("--delta", type=float, default=d.delta, help="Stribeck exponent, FM3 "
+        "(default %(default)s)")
+
+
+def _count(least: int):
+    def parse(text: str) -> int:
+        value = int(text)
+        if value < least:
+            raise argparse.ArgumentTypeError(f"{value} is less than {least}")
+        return value
+    parse.__name__ = "integer"  # argparse names the type in its message
+    return parse
+
+
+# --- run -------------------------------------------------------------------------------------
+
+def _run(args) -> None:
+    params = SimulationParams(**{field: getattr(args, field) for field in CASE_COLUMNS})
+    if args.cases is None:
+        if args.out is not None:
+            raise InputError("--out is for --cases; a single run prints its peaks",
+                             source="--out")
+        _run_single(params, args.history)
+    elif args.out is None:
+        raise InputError(f"--cases {args.cases} needs --out RESULTS.csv", source="--out")
+    elif args.history is not None:
+        raise InputError("--history is for a single run, not --cases", source="--history")
+    else:
+        _run_cases(args.cases, args.out, params)
+
+
+def _run_single(params: SimulationParams, history_path: str | None) -> None:
+    if history_path is not None:
+        check_folder(history_path)
+    run = run_single(params)
+    print(_what_ran(run))
+    for column, label, unit in PEAK_LINES:
+        print(f"  {label:<42} {_value(run.row[column], unit)}".rstrip())
+    if history_path is not None:
+        write_csv(pd.DataFrame(run.history), history_path)
+        print(f"time history ({len(run.history['time'])} rows) -> {history_path}")
+
+
+def _what_ran(run: SingleRun) -> str:
+    p, r, b = run.params, run.record, run.building
+    return (f"{b.name} ({_count_of(b.n, 'storey')}) on {r.name} (dt {r.dt:g} s, units {r.units} assumed, "
+            f"PGA {run.row['pga_g']:.3f} g at scale {p.scale:g}), {r.duration:g} s, "
+            f"{_model_text(p)}")
+
+
+def _model_text(p: SimulationParams) -> str:
+    """The model and the parameters it uses."""
+    if p.model == "fixed":
+        return "fixed base (no sliding)"
+    text = f"{p.model} mu_d={p.mu_d:g}"
+    if p.model != "FM1":
+        text += f" mu_s={p.mu_s:g}"
+    if p.model == "FM3":
+        text += f" v_s={p.v_s:g} m/s delta={p.delta:g}"
+    return text
+
+
+def _value(x, unit: str) -> str:
+    if isinstance(x, numbers.Integral):
+        return str(int(x))
+    return "n/a (no storeys)" if math.isnan(x) else f"{x:.4g} {unit}"
+
+
+def _run_cases(cases_path: str, out: str, defaults: SimulationParams) -> None:
+    check_folder(out)
+    start = time.perf_counter()
+    launches: list[LaunchReport] = []
+
+    def report(launch: LaunchReport) -> None:
+        launches.append(launch)
+        print(f"launch {launch.index}/{launch.total}: {launch.building}, "
+              f"{_count_of(launch.simulations, 'simulation')} on "
+              f"{_count_of(launch.records, 'record')}, {launch.seconds:.2f} s",
+              file=sys.stderr, flush=True)
+
+    table = run_cases(read_cases(cases_path), source=cases_path, defaults=defaults,
+                      progress=report)
+    write_csv(table, out)
+    print(f"{_count_of(len(table), 'simulation')}, "
+          f"{_count_of(table['building'].nunique(), 'building')}, "
+          f"{_count_of(len(launches), 'launch', 'es')}, {time.perf_counter() - start:.1f} s "
+          f"-> {out}")
+
+
+def _count_of(n: int, noun: str, plural: str = "s") -> str:
+    return f"{n} {noun}{'' if n == 1 else plural}"
+
+
+# --- bench -----------------------------------------------------------------------------------
+
+def _bench(args) -> None:
+    with blame("--record", "record"):  # a record not found is refused before the header
+        record = find_record(args.record)
+    if not args.json:
+        print(f"{BENCH_BUILDING}, first {BENCH_DURATION:g} s of {record.stem}, {args.n} "
+              f"simulations per model, {DEFAULT_SUBSTEPS} substeps per record step (engine "
+              f"default), seed {args.seed}")
+        print(f"{'model':<6}{'n':>8}{'sims/s':>10}{'compile_s':>11}{'run_s':>8}"
+              f"{'max_rel_err':>13}  reference check")
+    for model in BENCH_MODELS:
+        result = benchmark(model, n=args.n, check=args.check, record=str(record),
+                           seed=args.seed)
+        print(json.dumps(_json_safe(result)) if args.json else _bench_line(result), flush=True)
+
+
+def _bench_line(r: dict) -> str:
+    check = f"{r['check_n']} in {r['check_s']:.1f} s" if r["check_n"] else "none"
+    return (f"{r['model']:<6}{r['n']:>8}{r['sims_per_s']:>10.0f}{r['compile_s']:>11.2f}"
+            f"{r['run_s']:>8.2f}{r['max_rel_err']:>13.2e}  {check}")
+
+
+def _json_safe(result: dict) -> dict:
+    """NaN (no check asked for) as null: JSON has no NaN."""
+    return {k: None if isinstance(v, float) and math.isnan(v) else v for k, v in result.items()}
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,378 @@
+"""Runs: a cases table (one row per simulation) -> one engine launch per building -> results.
+
+A case names a building, a ground-motion record (with its scale factor and duration) and a
+friction model with its parameters (the paper's mu_d, mu_s, v_s, delta). Every case is
+validated before anything is loaded or simulated; every building and every record file is
+loaded once; all the cases of one building run in one kernel launch, whatever their records.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import numbers
+import os
+import tempfile
+import time
+from contextlib import contextmanager
+from dataclasses import asdict, dataclass, fields, replace
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import pandas as pd
+
+from kernels.batch import Batch, PackedRecords, run_batch
+from kernels.friction import MODELS
+from kernels.modal import phase_systems
+
+from .buildings import G, Building, load_building
+from .errors import InputError
+from .records import G_STANDARD, Record, find_record, read_record
+from .reference import reference_response
+
+PEAK_COLUMNS = ("base_disp_max", "top_disp_max", "top_acc_max", "drift_max",
+                "base_disp_residual", "slip_time", "transitions", "reversals", "energy_error")
+_MODEL_NAMES = {name.lower(): name for name in MODELS}  # 'fm2' -> 'FM2', 'FIXED' -> 'fixed'
+# The parameters each model reads; the others are carried along but not checked.
+_FRICTION_FIELDS = {"fixed": (), "FM1": ("mu_d",), "FM2": ("mu_d", "mu_s"),
+                    "FM3": ("mu_d", "mu_s", "v_s", "delta")}
+_TEXT_FIELDS = ("building", "record", "model", "units")
+
+Where = Callable[[str], str]  # field name -> what an error names: '--mu-d', 'cases.csv: row 3, ...'
+
+
+def flag(field: str) -> str:
+    """The command-line flag of a field: mu_d -> --mu-d."""
+    return "--" + field.replace("_", "-")
+
+
+@dataclass(frozen=True)
+class SimulationParams:
+    """One simulation, as the CLI flags and the cases columns name it (SI units)."""
+    building: str = "paper-4story"
+    record: str | None = None
+    scale: float = 1.0
+    duration: float | None = None   # s from the record's start; None: the whole record
+    model: str = "FM1"
+    mu_d: float = 0.05
+    mu_s: float | None = None       # FM1: always mu_d; FM2/FM3: must be given
+    v_s: float = 0.0423             # m/s, FM3 only
+    delta: float = 1.0              # FM3 only
+    dt: float | None = None         # s, for record files that state none
+    units: str | None = None        # for record files that state none
+
+    def validated(self, where: Where = flag) -> SimulationParams:
+        """A copy with the model's canonical name and mu_s resolved; InputError on a bad field."""
+        model = _MODEL_NAMES.get(str(self.model).strip().lower())
+        if model is None:
+            raise InputError(f"model = {self.model!r} is not known; use FM1, FM2, FM3 or fixed",
+                             source=where("model"))
+        if self.record is None:
+            raise InputError("no record given; name one (--record, or a cases file's record "
+                             "column) by a file path, or by the name of a record in a folder "
+                             "of STICKSLIP_RECORDS or in records/", source=where("record"))
+        params = replace(self, model=model, mu_s=self.mu_d if model == "FM1" else self.mu_s)
+        if model in ("FM2", "FM3") and params.mu_s is None:
+            raise InputError(f"mu_s is needed for {model} (the paper takes mu_s = 2 mu_d)",
+                             source=where("mu_s"))
+        optional = [f for f in ("duration", "dt") if getattr(params, f) is not None]
+        for field in ("scale", *optional, *_FRICTION_FIELDS[model]):
+            _require_positive(field, getattr(params, field), where)
+        if model in ("FM2", "FM3") and not params.mu_s >= params.mu_d:
+            raise InputError(f"mu_s = {params.mu_s!r} must be >= mu_d = {params.mu_d!r} "
+                             f"for {model}", source=where("mu_s"))
+        return params
+
+
+CASE_COLUMNS = tuple(f.name for f in fields(SimulationParams))
+_DEFAULTS = SimulationParams()
+
+
+def _require_positive(field: str, value, where: Where) -> None:
+    ok = (isinstance(value, numbers.Real) and not isinstance(value, bool)
+          and math.isfinite(value) and value > 0)
+    if not ok:
+        raise InputError(f"{field} = {value!r} must be a finite number > 0", source=where(field))
+
+
+# --- cases tables ----------------------------------------------------------------------------
+
+def read_cases(path) -> pd.DataFrame:
+    """A cases CSV as text cells ('' where empty); run_cases converts and checks them."""
+    try:
+        table = pd.read_csv(path, dtype=str, keep_default_na=False, skipinitialspace=True)
+    except pd.errors.EmptyDataError:
+        raise InputError("the cases file is empty; its first line names the columns "
+                         f"({', '.join(CASE_COLUMNS)})", source=str(path)) from None
+    except pd.errors.ParserError as exc:
+        raise InputError(f"not a readable CSV: {' '.join(str(exc).split())}",
+                         source=str(path)) from None
+    return table.rename(columns=lambda c: c.strip().lower().replace("-", "_"))
+
+
+def parse_cases(cases: pd.DataFrame, *, source: str, defaults: SimulationParams = _DEFAULTS
+                ) -> tuple[list[SimulationParams], list[Where]]:
+    """Every row as validated SimulationParams, and what errors should name for each row.
+
+    Missing columns and empty cells take the defaults. Rows are numbered from 1 after the
+    header line; a bad default is named by its flag and the row that took it.
+    """
+    unknown = [c for c in cases.columns if c not in CASE_COLUMNS]
+    if unknown:
+        raise InputError(f"unknown column {unknown[0]!r} (known: {', '.join(CASE_COLUMNS)})",
+                         source=source)
+    if cases.empty:
+        raise InputError("no cases: the table has no rows", source=source)
+    parsed = [_parse_row(row, defaults, source, i)
+              for i, row in enumerate(cases.to_dict("records"), 1)]
+    return [p for p, _ in parsed], [where for _, where in parsed]
+
+
+def _parse_row(row: dict, defaults: SimulationParams, source: str, i: int):
+    given = {field: value for field, value in row.items() if not _is_missing(value)}
+
+    def where(field: str) -> str:
+        if field in given:
+            return f"{source}: row {i}, column {field}"
+        return f"{source}: row {i}, {field} from {flag(field)}"
+
+    values = {field: str(value).strip() if field in _TEXT_FIELDS else _number(value, field, where)
+              for field, value in given.items()}
+    return replace(defaults, **values).validated(where), where
+
+
+def _is_missing(value) -> bool:
+    return (value is None or (isinstance(value, str) and not value.strip())
+            or (isinstance(value, float) and math.isnan(value)))
+
+
+def _number(value, field: str, where: Where) -> float:
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"{field} = {value!r} is not a number", source=where(field)) from None
+
+
+# --- loading and launching -------------------------------------------------------------------
+
+@dataclass
+class _Launch:
+    """Every simulation of one building: one engine launch."""
+    building: Building
+    rows: list[int] = dataclasses.field(default_factory=list)       # positions in the cases
+    records: list[Record] = dataclasses.field(default_factory=list) # distinct, trimmed, unscaled
+    record_of_row: list[int] = dataclasses.field(default_factory=list)  # index into records
+    _index: dict = dataclasses.field(default_factory=dict)          # (file, samples) -> index
+
+    def add(self, row: int, key: tuple, record: Record) -> None:
+        index = self._index.setdefault((key, record.n), len(self.records))
+        if index == len(self.records):
+            self.records.append(record)
+        self.rows.append(row)
+        self.record_of_row.append(index)
+
+
+@dataclass(frozen=True)
+class LaunchReport:
+    """What progress callbacks receive after each launch."""
+    index: int                    # 1-based
+    total: int
+    building: str
+    simulations: int
+    records: int
+    seconds: float                # the engine launch alone
+
+
+@dataclass(frozen=True)
+class Simulated:
+    """The results of a list of cases, with what they ran on."""
+    table: pd.DataFrame           # one row per case: resolved parameters, pga_g, then the peaks
+    buildings: list[Building]     # per case
+    records: list[Record]         # per case: the record as run, trimmed (the scale is applied
+                                  # by the engine, so the rows share unscaled records)
+    histories: dict[int, dict[str, np.ndarray]]  # case index -> time history columns
+
+
+def simulate(cases: list[SimulationParams], *, wheres: list[Where] | None = None,
+             history: tuple[int, ...] = (),
+             progress: Callable[[LaunchReport], None] | None = None) -> Simulated:
+    """Run validated cases, one launch per distinct building; rows stay in input order.
+
+    wheres[i] names case i's fields in loading errors (a missing record, an unknown building).
+    """
+    launches = _plan(cases, wheres or [flag] * len(cases))
+    buildings, records = [None] * len(cases), [None] * len(cases)
+    peaks, histories = [], {}
+    for index, launch in enumerate(launches, 1):
+        start = time.perf_counter()
+        result = _launch(launch, cases, history)
+        seconds = time.perf_counter() - start
+        peaks.append(pd.DataFrame({name: result.peaks[name] for name in PEAK_COLUMNS},
+                                  index=launch.rows))
+        histories.update({launch.rows[j]: h for j, h in result.histories.items()})
+        for row, r in zip(launch.rows, launch.record_of_row):
+            buildings[row], records[row] = launch.building, launch.records[r]
+        if progress:
+            progress(LaunchReport(index, len(launches), launch.building.name, len(launch.rows),
+                                  len(launch.records), seconds))
+    table = pd.concat([pd.DataFrame([_case(p, r) for p, r in zip(cases, records)]),
+                       pd.concat(peaks).sort_index()], axis=1)
+    return Simulated(table, buildings, records, histories)
+
+
+def run_cases(cases: pd.DataFrame, *, source: str, defaults: SimulationParams = _DEFAULTS,
+              progress: Callable[[LaunchReport], None] | None = None) -> pd.DataFrame:
+    """A cases table -> its results table: the resolved case columns, pga_g, then PEAK_COLUMNS."""
+    params, wheres = parse_cases(cases, source=source, defaults=defaults)
+    return simulate(params, wheres=wheres, progress=progress).table
+
+
+@dataclass(frozen=True)
+class SingleRun:
+    params: SimulationParams      # validated: model canonical, mu_s resolved
+    building: Building
+    record: Record                # trimmed, unscaled (params.scale applies)
+    row: pd.Series                # the results row: resolved case, pga_g, PEAK_COLUMNS
+    history: dict[str, np.ndarray]
+
+
+def run_single(params: SimulationParams) -> SingleRun:
+    """One simulation, with its time history."""
+    params = params.validated()
+    done = simulate([params], history=(0,))
+    return SingleRun(params, done.buildings[0], done.records[0], done.table.iloc[0],
+                     done.histories[0])
+
+
+def _plan(cases: list[SimulationParams], wheres: list[Where]) -> list[_Launch]:
+    """Load each building and record file once and group the cases by building."""
+    launches: dict[str, _Launch] = {}
+    files: dict[tuple, Record] = {}
+    for row, (p, where) in enumerate(zip(cases, wheres)):
+        if p.building not in launches:
+            with blame(where("building"), "--building"):
+                launches[p.building] = _Launch(load_building(p.building))
+        key = (p.record, p.dt, p.units)
+        if key not in files:
+            with blame(where("record"), "record"):
+                files[key] = read_record(find_record(p.record), dt=p.dt, units=p.units)
+        launches[p.building].add(row, key, _trimmed(files[key], p.duration, where))
+    return list(launches.values())
+
+
+def _trimmed(record: Record, duration: float | None, where: Where) -> Record:
+    record = record if duration is None else record.trimmed(duration)
+    if record.n < 2:
+        raise InputError(f"duration = {duration!r} s is shorter than the record's time step "
+                         f"{record.dt!r} s", source=where("duration"))
+    return record
+
+
+@contextmanager
+def blame(source: str, generic: str):
+    """Re-attribute a loading error that names only a generic flag to the case's field."""
+    try:
+        yield
+    except InputError as exc:
+        if exc.source != generic or generic == source:
+            raise
+        raise InputError(str(exc).removeprefix(f"{generic}: "), source=source) from None
+
+
+def _launch(launch: _Launch, cases: list[SimulationParams], history: tuple[int, ...]):
+    b = launch.building
+    systems = phase_systems(b.M_f, b.K_f, b.C_f, b.base_mass)
+    packed = PackedRecords.pack([(r.acc, r.dt) for r in launch.records])
+    chosen = [cases[row] for row in launch.rows]
+    column = lambda f: np.array([getattr(p, f) for p in chosen], dtype=float)  # noqa: E731
+    batch = Batch(model=np.array([MODELS[p.model] for p in chosen], dtype=np.int32),
+                  mu_d=column("mu_d"), mu_s=column("mu_s"), v_s=column("v_s"),
+                  delta=column("delta"), record=np.array(launch.record_of_row, dtype=np.int32),
+                  scale=column("scale"))
+    wanted = [j for j, row in enumerate(launch.rows) if row in history]
+    return run_batch(systems, packed, batch, g=G, history=wanted)
+
+
+def _case(params: SimulationParams, record: Record) -> dict:
+    """The case as it ran (the record's dt, units and duration resolved) and its scaled PGA."""
+    case = asdict(params)
+    case.update(dt=record.dt, units=record.units, duration=record.duration)
+    return {**case, "pga_g": params.scale * record.pga / G_STANDARD}
+
+
+# --- writing ---------------------------------------------------------------------------------
+
+def check_folder(path) -> Path:
+    """The path, once its folder is known to exist (checked before a long run, not after)."""
+    path = Path(path)
+    if not path.parent.is_dir():
+        raise InputError(f"cannot write: the folder {str(path.parent)!r} does not exist",
+                         source=str(path))
+    return path
+
+
+def write_atomically(path, write: Callable[[Path], None]) -> None:
+    """write(temporary path) in the target's folder, then rename onto the target.
+
+    An interrupted run never leaves a half-written file under the target's name.
+    """
+    path = check_folder(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(fd)
+    try:
+        write(Path(tmp))
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def write_csv(table: pd.DataFrame, path) -> None:
+    write_atomically(path, lambda tmp: table.to_csv(tmp, index=False))
+
+
+# --- benchmark -------------------------------------------------------------------------------
+
+BENCH_RECORD = "elcentro_1940_s00e"
+BENCH_BUILDING = "paper-4story"
+BENCH_DURATION = 30.0   # s: the first 30 s, as in the paper
+CHECKED_PEAKS = ("base_disp_max", "top_disp_max", "top_acc_max", "drift_max")
+
+
+def bench_cases(model: str, n: int, record: str,
+                rng: np.random.Generator) -> list[SimulationParams]:
+    """n cases of the paper's building: mu_d ~ U(0.02, 0.10), mu_s/mu_d ~ U(1.5, 2.5),
+    scale ~ U(0.5, 2.0), v_s and delta at the paper's values."""
+    mu_d = rng.uniform(0.02, 0.10, n)
+    mu_s = mu_d * rng.uniform(1.5, 2.5, n)
+    scale = rng.uniform(0.5, 2.0, n)
+    return [SimulationParams(building=BENCH_BUILDING, record=record, scale=float(s),
+                             duration=BENCH_DURATION, model=model, mu_d=float(d), mu_s=float(m))
+            .validated() for d, m, s in zip(mu_d, mu_s, scale)]
+
+
+def benchmark(model: str, *, n: int, check: int, record: str = BENCH_RECORD,
+              seed: int = 0) -> dict:
+    """Engine throughput for one model, and its largest relative error on the four peaks
+    against the reference solver for `check` cases sampled from the batch."""
+    rng = np.random.default_rng(seed)
+    cases = bench_cases(model, n, record, rng)
+    launched: list[LaunchReport] = []
+    simulate(cases[:1], progress=launched.append)  # the first launch compiles (or loads) the kernel
+    done = simulate(cases, progress=launched.append)
+    compile_s, run_s = launched[0].seconds, launched[1].seconds
+    start = time.perf_counter()
+    sample = rng.choice(n, size=min(check, n), replace=False)
+    errors = [_reference_error(cases[i], done.buildings[i], done.records[i], done.table.iloc[i])
+              for i in sample]
+    return {"model": model, "n": n, "sims_per_s": n / run_s, "compile_s": compile_s,
+            "run_s": run_s, "max_rel_err": max(errors, default=math.nan),
+            "check_n": len(errors), "check_s": time.perf_counter() - start,
+            "building": BENCH_BUILDING, "record": done.records[0].name,
+            "duration": BENCH_DURATION, "seed": seed}
+
+
+def _reference_error(p: SimulationParams, b: Building, record: Record, row: pd.Series) -> float:
+    ref = reference_response(b.M_f, b.K_f, b.C_f, b.base_mass, record.acc * p.scale, record.dt,
+                             p.model, p.mu_d, mu_s=p.mu_s, v_s=p.v_s, delta=p.delta, g=G)
+    return max(abs(row[q] - getattr(ref, q)) / abs(getattr(ref, q)) for q in CHECKED_PEAKS)
