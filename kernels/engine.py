@@ -49,9 +49,9 @@ def powers(n: ti.template(), floor: ti.template(), C, m_t: ti.f64, phase: ti.i32
 @ti.func
 def kinetic_strain(n: ti.template(), floor: ti.template(), K: ti.template(), m_b: ti.f64, x, vb: ti.f64):
     E = 0.5 * m_b * vb * vb
-    for i in ti.static(range(n)):
+    for i in range(n):
         E += 0.5 * floor[0, i] * (vb + x[n + i]) ** 2
-        for j in ti.static(range(n)):
+        for j in range(n):
             E += 0.5 * x[i] * K[i, j] * x[j]
     return E
 
@@ -101,8 +101,8 @@ def segment_peak(peak: ti.f64, q0: ti.f64, dq0: ti.f64, q1: ti.f64, dq1: ti.f64,
 def phase_factors(n: ti.template(), fac_phases, p: ti.i32):
     full = ti.Matrix.zero(ti.f64, n, 8)
     half = ti.Matrix.zero(ti.f64, n, 8)
-    for kk in ti.static(range(n)):
-        for c in ti.static(range(8)):
+    for kk in range(n):
+        for c in range(8):
             full[kk, c] = fac_phases[2 * p * n + kk, c]
             half[kk, c] = fac_phases[(2 * p + 1) * n + kk, c]
     return full, half
@@ -135,20 +135,20 @@ def simulate_kernel(
         off = rec_off[r]
         top_row = ti.Vector.zero(ti.f64, 2 * n)
         C_loc = ti.Matrix.zero(ti.f64, n, n)
-        for j in ti.static(range(2 * n)):
+        for j in range(2 * n):
             top_row[j] = A[STICK, 2 * n - 1, j]
-        for a in ti.static(range(n)):
-            for c in ti.static(range(n)):
+        for a in range(n):
+            for c in range(n):
                 C_loc[a, c] = C[a, c]
 
         # full- and half-segment factors of both phases (half segments: FM3 collocation)
         fac_phases = ti.Matrix.zero(ti.f64, 4 * n, 8)
-        for p in ti.static(range(2)):
+        for p in range(2):
             lam_p, V_p, beta_p, cv_p, acc_p = load_phase(n, lam, V, beta, cv, A, b, p)
-            for half in ti.static(range(2)):
+            for half in range(2):
                 f = modal_factors(n, lam_p, h / (1.0 + half))
-                for kk in ti.static(range(n)):
-                    for c in ti.static(range(8)):
+                for kk in range(n):
+                    for c in range(8):
                         fac_phases[(2 * p + half) * n + kk, c] = f[kk, c]
         phase = STICK
         lam_c, V_c, beta_c, cv_c, acc_c = load_phase(n, lam, V, beta, cv, A, b, phase)
@@ -263,10 +263,10 @@ def simulate_kernel(
                         hist[slot, row, 3] = vb
                         hist[slot, row, 4] = F
                         hist[slot, row, 5] = phase
-                        for q in ti.static(range(n)):
+                        for q in range(n):
                             hist[slot, row, 6 + q] = x[q]
                             acc_q = 0.0
-                            for jj in ti.static(range(2 * n)):
+                            for jj in range(2 * n):
                                 acc_q += A[STICK, n + q, jj] * x[jj]
                             hist[slot, row, 6 + n + q] = acc_q
                         row += 1
@@ -275,7 +275,7 @@ def simulate_kernel(
         E_in = energy[0]
         E_out = kinetic_strain(n, floor, K, m_b, x, vb) + energy[1] + energy[2]
         drift = 0.0
-        for c in ti.static(range(3, n + 3)):
+        for c in range(3, n + 3):
             drift = ti.max(drift, peak[c])
         out[i, 0] = peak[0]
         out[i, 1] = peak[1]
@@ -297,4 +297,5 @@ def ensure_taichi(arch=None) -> None:
     from taichi.lang import impl
     if impl.get_runtime().prog is not None:
         return
-    ti.init(arch=arch or ti.cpu, default_fp=ti.f64, offline_cache=True, log_level=ti.WARN)
+    ti.init(arch=arch or ti.cpu, default_fp=ti.f64, offline_cache=True, log_level=ti.WARN,
+            cfg_optimization=False)

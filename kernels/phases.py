@@ -166,7 +166,8 @@ def locate_event(n: ti.template(), lam_c, V_c, beta_c, cv_c, acc_c, floor: ti.te
                      event_slope(n, floor, m_b, phase, x1, acc1, ab1, sa, d), hi)
     lo = 0.0
     have_lo = g0 < 0.0
-    step, step_old = hi, hi
+    step = hi
+    step_old = hi
     y_t, x_t, ub_t, vb_t = y0, x0, ub0, vb0
     s1, s2 = 0.0, 0.0
     for it in range(100):
@@ -183,12 +184,13 @@ def locate_event(n: ti.template(), lam_c, V_c, beta_c, cv_c, acc_c, floor: ti.te
         else:
             lo = t
             have_lo = True
-        if ti.abs(step) < TIME_TOL or hi - lo < TIME_TOL:
-            break
         newton = t - g / dg if dg != 0.0 else hi + 1.0
+        newton_ok = have_lo and lo <= newton and newton <= hi
+        # Newton converges quadratically: a correction below TIME_TOL bounds the error of t
+        if hi - lo < TIME_TOL or (newton_ok and ti.abs(newton - t) < TIME_TOL):
+            break
         step_old = step
-        if (not have_lo or not (newton > lo and newton < hi)
-                or ti.abs(2.0 * g) > ti.abs(step_old * dg)):
+        if not newton_ok or ti.abs(2.0 * g) > ti.abs(step_old * dg):
             step = 0.5 * (hi - lo)
             t = lo + step
         else:

@@ -25,21 +25,24 @@ def cdiv(ar, ai, br, bi):
 @ti.func
 def load_phase(n: ti.template(), lam: ti.template(), V: ti.template(), beta: ti.template(),
                cv: ti.template(), A: ti.template(), b: ti.template(), p: ti.i32):
-    """Phase p's eigenvalues (n, 2), V as (2n, 2n) with (re, im) in columns 2k, 2k+1,
-    beta and cv (n, 2), and the floor-acceleration rows [A_(n+i, :) | b_(n+i)] as (n, 2n + 1)."""
-    lam_c = ti.Matrix.zero(ti.f64, n, 2)
+    """Phase p's eigenvalues and their inverses (n, 4), V as (2n, 2n) with (re, im) in
+    columns 2k, 2k+1, beta and cv (n, 2), and the floor-acceleration rows [A_(n+i, :) | b_(n+i)]
+    as (n, 2n + 1)."""
+    lam_c = ti.Matrix.zero(ti.f64, n, 4)  # lam and 1 / lam (re, im)
     V_c = ti.Matrix.zero(ti.f64, 2 * n, 2 * n)
     beta_c = ti.Matrix.zero(ti.f64, n, 2)
     cv_c = ti.Matrix.zero(ti.f64, n, 2)
     acc_c = ti.Matrix.zero(ti.f64, n, 2 * n + 1)
-    for k in ti.static(range(n)):
-        for c in ti.static(range(2)):
+    for k in range(n):
+        for c in range(2):
             lam_c[k, c] = lam[p, k, c]
             beta_c[k, c] = beta[p, k, c]
             cv_c[k, c] = cv[p, k, c]
-            for j in ti.static(range(2 * n)):
+            for j in range(2 * n):
                 V_c[j, 2 * k + c] = V[p, j, k, c]
-        for j in ti.static(range(2 * n)):
+        inv = cdiv(1.0, 0.0, lam[p, k, 0], lam[p, k, 1])
+        lam_c[k, 2], lam_c[k, 3] = inv[0], inv[1]
+        for j in range(2 * n):
             acc_c[k, j] = A[p, n + k, j]
         acc_c[k, 2 * n] = b[p, n + k]
     return lam_c, V_c, beta_c, cv_c, acc_c
@@ -50,12 +53,12 @@ def modal_factors(n: ti.template(), lam_c, tau: ti.f64):
     """Per mode: e^{lam tau}, E1, E2, E3 as columns (re, im) 0-1, 2-3, 4-5, 6-7."""
     fac = ti.Matrix.zero(ti.f64, n, 8)
     for k in ti.static(range(n)):
-        lr, li = lam_c[k, 0], lam_c[k, 1]
+        lr, li, ir, ii = lam_c[k, 0], lam_c[k, 1], lam_c[k, 2], lam_c[k, 3]
         mag = ti.exp(lr * tau)
         er, ei = mag * ti.cos(li * tau), mag * ti.sin(li * tau)
-        e1 = cdiv(er - 1.0, ei, lr, li)
-        e2 = cdiv(e1[0] - tau, e1[1], lr, li)
-        e3 = cdiv(e2[0] - 0.5 * tau * tau, e2[1], lr, li)
+        e1 = cmul(er - 1.0, ei, ir, ii)
+        e2 = cmul(e1[0] - tau, e1[1], ir, ii)
+        e3 = cmul(e2[0] - 0.5 * tau * tau, e2[1], ir, ii)
         fac[k, 0], fac[k, 1] = er, ei
         fac[k, 2], fac[k, 3] = e1[0], e1[1]
         fac[k, 4], fac[k, 5] = e2[0], e2[1]
@@ -99,8 +102,8 @@ def physical(n: ti.template(), V_c, y):
 def modal(n: ti.template(), W: ti.template(), p: ti.i32, x):
     """y = W x (at a phase change)."""
     y = ti.Matrix.zero(ti.f64, n, 2)
-    for k in ti.static(range(n)):
-        for j in ti.static(range(2 * n)):
+    for k in range(n):
+        for j in range(2 * n):
             y[k, 0] += W[p, k, j, 0] * x[j]
             y[k, 1] += W[p, k, j, 1] * x[j]
     return y
