@@ -1,0 +1,221 @@
+"""The engine against physics: closed forms, energy balance, the independent reference solver
+(analysis/reference.py) and the paper's Table 1. Each test says where its reference comes from.
+"""
+import math
+
+import numpy as np
+import pytest
+
+from analysis.buildings import Building, G, paper_4story, paper_sdof, rigid_block
+from analysis.records import load_record
+from analysis.reference import reference_response
+from kernels.batch import Batch, PackedRecords, run_batch
+from kernels.engine import simulate_kernel
+from kernels.friction import FIXED, FM1, FM2, FM3
+from kernels.modal import phase_systems
+
+PEAKS = ("base_disp_max", "top_disp_max", "top_acc_max", "drift_max")
+
+
+def simulate(building, acc, dt, model, mu_d=0.05, mu_s=None, v_s=0.0423, delta=1.0, scale=1.0,
+             **kw):
+    """One or more simulations of one building on one record (parameters broadcast)."""
+    p = np.broadcast_arrays(np.atleast_1d(model), mu_d, mu_s if mu_s is not None else mu_d,
+                            v_s, delta, scale)
+    batch = Batch(p[0].astype(int), p[1], p[2], p[3], p[4], np.zeros(len(p[0]), int), p[5])
+    systems = phase_systems(building.M_f, building.K_f, building.C_f, building.base_mass)
+    return run_batch(systems, PackedRecords.pack([(acc, dt)]), batch, **kw)
+
+
+def transition_times(history):
+    """Times of the rows where the phase changes (each event writes a row at its time)."""
+    phase = history["phase"]
+    return history["time"][1:][np.diff(phase) != 0]
+
+
+def event_times(history):
+    """Transitions, and reversals: slip rows where the base speed is set to exactly zero."""
+    phase, v = history["phase"][1:], history["base_vel"][1:]
+    changed = np.diff(history["phase"]) != 0
+    return history["time"][1:][changed | ((phase == 1) & (v == 0.0))]
+
+
+# --- a rigid block in closed form --------------------------------------------------------------
+
+def block_events(acc, dt, mu_d, mu_s, g=G):
+    """Exact stick/slip times of a rigid block on a piecewise-linear ground acceleration:
+    stick while |ug''| <= mu_s g; in slip ub'' = -ug'' - d mu_d g, so over a record interval
+    the base speed is a quadratic in time whose root is found in closed form."""
+    events, phase, d, v = [], "stick", 0.0, 0.0
+    for k in range(len(acc) - 1):
+        t, a, s = k * dt, acc[k], (acc[k + 1] - acc[k]) / dt
+        end = t + dt
+        while t < end - 1e-15:
+            if phase == "stick":
+                # |a + s tau| reaches mu_s g within the interval?
+                hits = [(sg * mu_s * g - a) / s for sg in (1, -1) if s != 0.0]
+                hits = [h for h in hits if 0.0 < h <= end - t]
+                if not hits:
+                    break
+                tau = min(hits)
+                t, a = t + tau, a + s * tau
+                phase, d, v = "slip", -math.copysign(1.0, a), 0.0
+                events.append(("slip", t))
+            else:
+                # v(tau) = v - (a tau + s tau^2 / 2) - d mu_d g tau; next zero after 0
+                c2, c1, c0 = -0.5 * s, -(a + d * mu_d * g), v
+                roots = np.roots([c2, c1, c0]) if c2 != 0.0 else np.array([-c0 / c1])
+                roots = sorted(r.real for r in roots if abs(r.imag) < 1e-12 and 1e-13 < r.real <= end - t)
+                if not roots:
+                    tau = end - t
+                    v = c0 + c1 * tau + c2 * tau * tau
+                    t, a = end, a + s * tau
+                    break
+                tau = roots[0]
+                t, a, v = t + tau, a + s * tau, 0.0
+                if abs(a) <= mu_s * g:
+                    phase = "stick"
+                    events.append(("stick", t))
+                else:
+                    d = -math.copysign(1.0, a)
+                    events.append(("reverse", t))
+    return events
+
+
+def test_rigid_block_breaks_away_when_a_ramp_reaches_mu_g_and_slides_as_a_cubic():
+    # ug'' = j t: the block holds until j t1 = mu g, then ub'' = -j t + mu g, so
+    # ub(t) = -(j / 6) (t - t1)^3 (closed form) and it never stops while ug'' grows.
+    j, mu, dt = 2.0, 0.1, 0.01
+    acc = j * dt * np.arange(301)
+    res = simulate(rigid_block(1000.0), acc, dt, FM1, mu_d=mu, history=[0])
+    t1 = mu * G / j
+    h = res.histories[0]
+    assert transition_times(h) == pytest.approx([t1], abs=1e-10)
+    T = dt * 300
+    assert res.peaks["base_disp_residual"][0] == pytest.approx(-(j / 6) * (T - t1) ** 3, rel=1e-9)
+    assert res.peaks["slip_time"][0] == pytest.approx(T - t1, abs=1e-10)
+    assert np.isnan(res.peaks["top_acc_max"][0])
+
+
+@pytest.mark.parametrize("model, mu_s, A", [(FM1, 0.1, 2.0), (FM1, 0.1, 1.2), (FM2, 0.15, 1.6)])
+def test_rigid_block_under_a_sinusoid_sticks_and_slips_at_the_closed_form_times(model, mu_s, A):
+    # A = 2 m/s^2 > 2 mu g: the block reverses at every halt; smaller A: it sticks each time.
+    w, dt = 2.0 * math.pi, 0.01
+    acc = A * np.sin(w * dt * np.arange(501))
+    exact = block_events(acc, dt, 0.1, mu_s if model == FM2 else 0.1)
+    res = simulate(rigid_block(1000.0), acc, dt, model, mu_d=0.1, mu_s=mu_s, history=[0])
+    kinds = [k for k, _ in exact]
+    assert len(exact) >= 9
+    assert res.peaks["transitions"][0] == kinds.count("slip") + kinds.count("stick")
+    assert res.peaks["reversals"][0] == kinds.count("reverse")
+    np.testing.assert_allclose(event_times(res.histories[0]), [t for _, t in exact],
+                               rtol=0, atol=1e-10)
+
+
+# --- fixed base in closed form -----------------------------------------------------------------
+
+def test_fixed_base_sdof_under_a_step_peaks_at_twice_the_static_response():
+    # undamped SDOF, ug'' = a0 from t = 0: u(t) = -(a0 / w^2)(1 - cos w t), so the peak
+    # displacement is 2 a0 / w^2 and the peak absolute acceleration w^2 |u| = 2 a0. The peak
+    # falls between samples (t = pi / w): it comes from the Hermite interpolant, O(h^4).
+    b = Building("sdof", (1000.0,), (4.0e5,), 1000.0, damping_ratio=0.0)
+    w = math.sqrt(4.0e5 / 1000.0)
+    a0 = 1.5
+    res = simulate(b, np.full(201, a0), 0.01, FIXED)
+    assert res.peaks["top_disp_max"][0] == pytest.approx(2 * a0 / w ** 2, rel=1e-7)
+    assert res.peaks["top_acc_max"][0] == pytest.approx(2 * a0, rel=1e-7)
+    assert res.peaks["base_disp_max"][0] == 0.0
+
+
+# --- the paper's building under El Centro --------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def elcentro30(elcentro):
+    return load_record(str(elcentro), duration=30.0)
+
+
+def test_energy_balance_closes_to_1e_6_of_the_input(elcentro30):
+    # input = kinetic + strain + viscous + friction (relative motion). The motion is exact;
+    # what is left is the quadrature of the energy integrals (fourth order in the segment
+    # length), so the check runs on 8 segments per record step.
+    rec = elcentro30
+    res = simulate(paper_4story(), rec.acc, rec.dt, [FM1, FM2, FM3, FIXED], mu_d=0.05,
+                   mu_s=[0.05, 0.1, 0.1, 0.1], substeps=8)
+    assert np.all(res.peaks["energy_input"] > 0)
+    assert np.all(res.peaks["energy_error"] < 1e-6), res.peaks["energy_error"]
+
+
+CASES = [  # (model, mu_d, mu_s, v_s, intensity factor)
+    (FM1, 0.05, 0.05, 0.08, 1.0), (FM2, 0.05, 0.10, 0.0423, 1.0), (FM3, 0.05, 0.10, 0.0423, 1.0),
+    (FM2, 0.02, 0.05, 0.0423, 2.0), (FM3, 0.10, 0.15, 0.08, 0.5), (FIXED, 0.05, 0.05, 0.08, 1.0),
+]
+
+
+def test_peaks_agree_with_the_reference_solver_to_0_1_percent(elcentro30):
+    rec = elcentro30
+    b = paper_4story()
+    c = np.array(CASES)
+    res = simulate(b, rec.acc, rec.dt, c[:, 0], mu_d=c[:, 1], mu_s=c[:, 2], v_s=c[:, 3],
+                   scale=c[:, 4])
+    names = {FIXED: "fixed", FM1: "FM1", FM2: "FM2", FM3: "FM3"}
+    for i, (model, mu_d, mu_s, v_s, IF) in enumerate(CASES):
+        ref = reference_response(b.M_f, b.K_f, b.C_f, b.base_mass, rec.acc * IF, rec.dt,
+                                 names[model], mu_d, mu_s, v_s, 1.0)
+        for name in PEAKS:
+            if model == FIXED and name == "base_disp_max":
+                continue
+            assert res.peaks[name][i] == pytest.approx(getattr(ref, name), rel=1e-3), (CASES[i], name)
+        assert res.peaks["transitions"][i] == ref.transitions, CASES[i]
+
+
+# Table 1 of the paper: FM1 peaks (base displacement m, top floor displacement rel. base m,
+# top floor absolute acceleration m/s^2), El Centro S00E, first 30 s.
+TABLE_1 = {
+    (0.5, 0.02): (0.0372, 0.0037, 1.1814), (0.5, 0.05): (0.0208, 0.0067, 2.1393),
+    (0.5, 0.10): (0.0211, 0.0119, 3.3431), (1.0, 0.02): (0.1445, 0.0043, 1.3354),
+    (1.0, 0.05): (0.0586, 0.0080, 2.7630), (1.0, 0.10): (0.0416, 0.0134, 4.2785),
+    (2.0, 0.02): (0.5623, 0.0052, 1.5958), (2.0, 0.05): (0.1986, 0.0104, 3.4432),
+    (2.0, 0.10): (0.1172, 0.0160, 5.5261),
+}
+# Published values that the reproduction misses by more than 1 %, and why.
+TABLE_1_EXCEPTIONS = {
+    # The independent reference solver gives 0.00504 m too (tests/test_reference.py's run and
+    # this engine agree to 1e-4): the paper's 0.0052 is 3 % higher. This is the run with most
+    # reversals (~18), the most sensitive to how the original integrator located them.
+    (2.0, 0.02, 1): 0.035,
+}
+
+
+def test_table_1_of_the_paper_within_1_percent(elcentro30):
+    rec = elcentro30
+    keys = list(TABLE_1)
+    res = simulate(paper_4story(), rec.acc, rec.dt, FM1, mu_d=[k[1] for k in keys],
+                   scale=[k[0] for k in keys])
+    for i, key in enumerate(keys):
+        for j, name in enumerate(PEAKS[:3]):
+            tol = TABLE_1_EXCEPTIONS.get((*key, j), 0.01)
+            assert res.peaks[name][i] == pytest.approx(TABLE_1[key][j], rel=tol), (key, name)
+
+
+# --- batching and compilation ---------------------------------------------------------------------
+
+def test_one_batch_mixes_models_and_equals_separate_launches(elcentro30):
+    rec = elcentro30
+    models = [FM1, FM2, FM3, FIXED]
+    together = simulate(paper_4story(), rec.acc, rec.dt, models, mu_s=0.1)
+    for i, m in enumerate(models):
+        alone = simulate(paper_4story(), rec.acc, rec.dt, m, mu_s=0.1)
+        for name in PEAKS:
+            assert together.peaks[name][i] == alone.peaks[name][0]
+
+
+def test_buildings_are_data_one_kernel_per_storey_count():
+    acc = np.sin(np.arange(201) * 0.05)
+    before = len(simulate_kernel._primal.compiled_kernels)
+    for k in range(24):  # 24 different four-storey buildings
+        b = Building(f"b{k}", (300.0 + 10 * k,) * 4, (5e5 + 1e4 * k,) * 4, 400.0 + k)
+        simulate(b, acc, 0.01, FM2, mu_s=0.1)
+    simulate(paper_sdof(0.5), acc, 0.01, FM1)
+    simulate(rigid_block(), acc, 0.01, FM1)  # N = 0 shares the one-storey kernel
+    # at most one new kernel per storey count (4 and 1), whatever the buildings
+    assert len(simulate_kernel._primal.compiled_kernels) - before <= 2
