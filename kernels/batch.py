@@ -9,7 +9,7 @@ import numpy as np
 from .engine import HISTORY, OUTPUTS, ensure_taichi, simulate_kernel
 from .modal import PhaseSystems
 
-DEFAULT_SUBSTEPS = 4
+DEFAULT_SUBSTEPS = 2  # 0.01 s segments on 0.02 s records: peaks within 2e-4 of the reference
 
 
 @dataclass(frozen=True)

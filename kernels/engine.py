@@ -17,8 +17,8 @@ import taichi as ti
 from .friction import FM3, breakaway_force, sliding_force
 from .modal import SLIP, STICK
 from .phases import (advance, event_g, floor_mass_sum, floor_momentum, holding_force, locate_event,
-                     rates)
-from .propagate import load_phase, modal, modal_factors
+                     phase_signal, phase_signal_value, rates)
+from .propagate import hermite_extremum, load_phase, modal, modal_factors
 from .stribeck import stribeck_ramp
 
 OUTPUTS = ("base_disp_max", "top_disp_max", "top_acc_max", "drift_max", "base_disp_residual",
@@ -26,6 +26,7 @@ OUTPUTS = ("base_disp_max", "top_disp_max", "top_acc_max", "drift_max", "base_di
 HISTORY = ("time", "ground_acc", "base_disp", "base_vel", "friction", "phase")  # + floors
 MAX_EVENTS_PER_SEGMENT = 32
 TIME_EPS = 1e-14  # s: a rest of a segment shorter than this is round-off, not time
+GRAZE = 1e-3  # an interior extremum of the phase signal this close to its threshold is checked
 
 
 @ti.func
@@ -81,19 +82,8 @@ def segment_peak(peak: ti.f64, q0: ti.f64, dq0: ti.f64, q1: ti.f64, dq1: ti.f64,
     within max(|q0|, |q1|) + (4/27) tau (|dq0| + |dq1|), so most segments cannot raise the peak."""
     peak = ti.max(peak, ti.max(ti.abs(q0), ti.abs(q1)))
     if dq0 * dq1 < 0.0 and ti.max(ti.abs(q0), ti.abs(q1)) + 0.15 * tau * (ti.abs(dq0) + ti.abs(dq1)) > peak:
-        c1 = tau * dq0
-        c2 = 3.0 * (q1 - q0) - tau * (2.0 * dq0 + dq1)
-        c3 = 2.0 * (q0 - q1) + tau * (dq0 + dq1)
-        qa, qb = 3.0 * c3, 2.0 * c2  # p'(theta) = qa theta^2 + qb theta + c1, one root in (0, 1)
-        theta = -c1 / qb
-        disc = qb * qb - 4.0 * qa * c1
-        if ti.abs(qa) > 1e-12 * ti.abs(qb) and disc >= 0.0:
-            root = -0.5 * (qb + ti.math.sign(qb) * ti.sqrt(disc))
-            theta = root / qa
-            if not (theta > 0.0 and theta < 1.0):
-                theta = c1 / root
-        if theta > 0.0 and theta < 1.0:
-            peak = ti.max(peak, ti.abs(q0 + theta * (c1 + theta * (c2 + theta * c3))))
+        theta, value = hermite_extremum(q0, dq0, q1, dq1, tau)
+        peak = ti.max(peak, ti.abs(value))
     return peak
 
 
@@ -194,27 +184,53 @@ def simulate_kernel(
                                                      tau, m_t, d, F_d, F_s, vs, dl, F_N, 0, dF)
                     y1, x1, ub1, vb1 = advance(n, V_c, beta_c, floor, m_t, phase, fac, y, x, ub, vb,
                                                F, s1, s2, a0, sa, tau)
-                    if phase == STICK:
-                        F1 = holding_force(n, floor, x1, m_b, a0 + sa * tau)
-                        d = 1.0 if F1 > 0.0 else -1.0
-                    g1 = event_g(n, floor, m_b, phase, x1, vb1, a0 + sa * tau, d, F_s)
-                    if g1 > 0.0 or (phase == SLIP and (g1 == 0.0 or not slid)):
-                        event = True
-                        tau, y1, x1, ub1, vb1, s1, s2 = locate_event(
-                            n, lam_c, V_c, beta_c, cv_c, acc_c, floor, m_b, m_t, phase, stribeck,
-                            y, x, ub, vb, F, a0, sa, d, F_d, F_s, vs, dl, F_N, tau, x1, vb1,
-                            F + (s1 + s2 * tau) * tau)
-                    # energy and peaks over the segment, in the phase it ran in
-                    # (the start values are the last segment's end values unless an event
-                    # changed the rates, a new record interval the ground's slope, or FM3 the ramp)
                     a1 = a0 + sa * tau
                     F_end = F + (s1 + s2 * tau) * tau
                     if not cached:
                         acc0, ab0 = rates(n, acc_c, floor, m_t, phase, x, a0, F)
                         q0, dq0 = responses(n, top_row, x, acc0, ub, vb)
+                    acc1, ab1 = rates(n, acc_c, floor, m_t, phase, x1, a1, F_end)
+                    # does the phase end in this segment? At its end, or inside it: the cubic
+                    # Hermite interpolant of the phase signal flags an interior extremum that
+                    # comes near the threshold, and the true state there decides
+                    sig0, dsig0 = phase_signal(n, floor, m_b, phase, x, acc0, vb, ab0, a0, sa)
+                    sig1, dsig1 = phase_signal(n, floor, m_b, phase, x1, acc1, vb1, ab1, a1, sa)
+                    if phase == STICK:
+                        d = 1.0 if sig1 > 0.0 else -1.0
+                    g1 = event_g(phase, sig1, d, F_s)
+                    hi, x_hi, vb_hi, F_hi = tau, x1, vb1, F_end
+                    event = g1 > 0.0 or (phase == SLIP and (g1 == 0.0 or not slid))
+                    # (not in a slip that starts here from rest: under FM3 its initial
+                    # acceleration is zero and its sign only round-off)
+                    if not event and (phase == STICK or vb != 0.0):
+                        theta, sig_in = hermite_extremum(sig0, dsig0, sig1, dsig1, tau)
+                        d_in = d
+                        if phase == STICK:
+                            d_in = 1.0 if sig_in > 0.0 else -1.0
+                        if theta > 0.0 and event_g(phase, sig_in, d_in, F_s) > -GRAZE * (
+                                ti.abs(sig0) + ti.abs(sig1)):
+                            t_in = theta * tau
+                            fac_in = modal_factors(n, lam_c, t_in)
+                            y_in, x_in, ub_in, vb_in = advance(n, V_c, beta_c, floor, m_t, phase, fac_in,
+                                                               y, x, ub, vb, F, s1, s2, a0, sa, t_in)
+                            if event_g(phase, phase_signal_value(n, floor, m_b, phase, x_in, vb_in,
+                                                                 a0 + sa * t_in), d_in, F_s) >= 0.0:
+                                event = True
+                                d = d_in
+                                hi, x_hi, vb_hi = t_in, x_in, vb_in
+                                F_hi = F + (s1 + s2 * t_in) * t_in
+                    if event:
+                        tau, y1, x1, ub1, vb1, s1, s2 = locate_event(
+                            n, lam_c, V_c, beta_c, cv_c, acc_c, floor, m_b, m_t, phase, stribeck,
+                            y, x, ub, vb, F, a0, sa, d, F_d, F_s, vs, dl, F_N, hi, x_hi, vb_hi, F_hi)
+                        a1 = a0 + sa * tau
+                        F_end = F + (s1 + s2 * tau) * tau
+                        acc1, ab1 = rates(n, acc_c, floor, m_t, phase, x1, a1, F_end)
+                    # energy and peaks over the segment, in the phase it ran in
+                    # (the start values are the last segment's end values unless an event
+                    # changed the rates, a new record interval the ground's slope, or FM3 the ramp)
                     if not cached or done + j == 0 or stribeck == 1:
                         P0, dP0 = powers(n, floor, C_loc, m_t, phase, x, acc0, ab0, a0, sa, vb, F, s1)
-                    acc1, ab1 = rates(n, acc_c, floor, m_t, phase, x1, a1, F_end)
                     P1, dP1 = powers(n, floor, C_loc, m_t, phase, x1, acc1, ab1, a1, sa, vb1, F_end,
                                      s1 + 2.0 * s2 * tau)
                     energy += 0.5 * tau * (P0 + P1) + tau * tau / 12.0 * (dP0 - dP1)

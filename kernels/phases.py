@@ -93,26 +93,37 @@ def floor_mass_sum(n: ti.template(), floor: ti.template(), v):
 
 
 @ti.func
-def event_g(n: ti.template(), floor: ti.template(), m_b: ti.f64, phase: ti.i32, x, vb: ti.f64,
-            ag: ti.f64, d: ti.f64, F_s: ti.f64) -> ti.f64:
-    g = -d * vb
+def phase_signal_value(n: ti.template(), floor: ti.template(), m_b: ti.f64, phase: ti.i32, x,
+                       vb: ti.f64, ag: ti.f64) -> ti.f64:
+    """What ends the phase: in stick the holding force F_req (breakaway at |F_req| = F_s),
+    in slip the base speed (halt at 0)."""
+    q = vb
     if phase == STICK:
-        g = d * holding_force(n, floor, x, m_b, ag) - F_s
-    return g
+        q = holding_force(n, floor, x, m_b, ag)
+    return q
 
 
 @ti.func
-def event_slope(n: ti.template(), floor: ti.template(), m_b: ti.f64, phase: ti.i32, x, acc,
-                ab: ti.f64, sa: ti.f64, d: ti.f64) -> ti.f64:
-    """dg/dt (under FM3 a halt's dependence through the friction ramp is left out: the
-    bracket keeps the search safe)."""
-    dg = -d * ab
+def phase_signal(n: ti.template(), floor: ti.template(), m_b: ti.f64, phase: ti.i32, x, acc,
+                 vb: ti.f64, ab: ti.f64, ag: ti.f64, sa: ti.f64):
+    """The phase signal and its rate (under FM3 a halt's rate leaves out the friction
+    ramp's own change: the bracket keeps the root search safe)."""
+    q, dq = vb, ab
     if phase == STICK:
-        dg = -m_b * sa
+        q = holding_force(n, floor, x, m_b, ag)
+        dq = -m_b * sa
         for i in ti.static(range(n)):
-            dg += floor[1, i] * x[n + i] + floor[2, i] * acc[i]
-        dg *= d
-    return dg
+            dq += floor[1, i] * x[n + i] + floor[2, i] * acc[i]
+    return q, dq
+
+
+@ti.func
+def event_g(phase: ti.i32, q: ti.f64, d: ti.f64, F_s: ti.f64) -> ti.f64:
+    """The event function of the phase signal q, sliding direction d."""
+    g = -d * q
+    if phase == STICK:
+        g = d * q - F_s
+    return g
 
 
 @ti.func
@@ -158,12 +169,15 @@ def locate_event(n: ti.template(), lam_c, V_c, beta_c, cv_c, acc_c, floor: ti.te
     Newton steps from a cubic Hermite guess, safeguarded by the bracket (Numerical Recipes'
     rtsafe: bisect where Newton would leave it or converges slowly).
     A slip that has just begun has g(0) = 0: bisection finds where the base is seen moving."""
+    sigma = d  # g = sigma q - offset
+    if phase == SLIP:
+        sigma = -d
     acc0, ab0 = rates(n, acc_c, floor, m_t, phase, x0, a0, F0)
     acc1, ab1 = rates(n, acc_c, floor, m_t, phase, x1, a0 + sa * hi, F1)
-    g0 = event_g(n, floor, m_b, phase, x0, vb0, a0, d, F_s)
-    t = hermite_root(g0, event_slope(n, floor, m_b, phase, x0, acc0, ab0, sa, d),
-                     event_g(n, floor, m_b, phase, x1, vb1, a0 + sa * hi, d, F_s),
-                     event_slope(n, floor, m_b, phase, x1, acc1, ab1, sa, d), hi)
+    q0, dq0 = phase_signal(n, floor, m_b, phase, x0, acc0, vb0, ab0, a0, sa)
+    q1, dq1 = phase_signal(n, floor, m_b, phase, x1, acc1, vb1, ab1, a0 + sa * hi, sa)
+    g0 = event_g(phase, q0, d, F_s)
+    t = hermite_root(g0, sigma * dq0, event_g(phase, q1, d, F_s), sigma * dq1, hi)
     lo = 0.0
     have_lo = g0 < 0.0
     step = hi
@@ -177,8 +191,9 @@ def locate_event(n: ti.template(), lam_c, V_c, beta_c, cv_c, acc_c, floor: ti.te
         y_t, x_t, ub_t, vb_t = advance(n, V_c, beta_c, floor, m_t, phase, fac, y0, x0, ub0, vb0,
                                        F0, s1, s2, a0, sa, t)
         acc_t, ab_t = rates(n, acc_c, floor, m_t, phase, x_t, a0 + sa * t, F0 + (s1 + s2 * t) * t)
-        g = event_g(n, floor, m_b, phase, x_t, vb_t, a0 + sa * t, d, F_s)
-        dg = event_slope(n, floor, m_b, phase, x_t, acc_t, ab_t, sa, d)
+        q, dq = phase_signal(n, floor, m_b, phase, x_t, acc_t, vb_t, ab_t, a0 + sa * t, sa)
+        g = event_g(phase, q, d, F_s)
+        dg = sigma * dq
         if g >= 0.0:
             hi = t
         else:
@@ -186,11 +201,17 @@ def locate_event(n: ti.template(), lam_c, V_c, beta_c, cv_c, acc_c, floor: ti.te
             have_lo = True
         newton = t - g / dg if dg != 0.0 else hi + 1.0
         newton_ok = have_lo and lo <= newton and newton <= hi
-        # Newton converges quadratically: a correction below TIME_TOL bounds the error of t
-        if hi - lo < TIME_TOL or (newton_ok and ti.abs(newton - t) < TIME_TOL):
+        # Newton converges quadratically: a correction below TIME_TOL bounds the error of t.
+        # Stop on the side where the event has happened (g >= 0), so that a new slip starts
+        # with the force already past breakaway; from just before it, overshoot the root.
+        converged = newton_ok and ti.abs(newton - t) < TIME_TOL
+        if hi - lo < TIME_TOL or (converged and g >= 0.0):
             break
         step_old = step
-        if not newton_ok or ti.abs(2.0 * g) > ti.abs(step_old * dg):
+        if converged:
+            step = 2.0 * (t - newton) - 1e-3 * TIME_TOL
+            t -= step
+        elif not newton_ok or ti.abs(2.0 * g) > ti.abs(step_old * dg):
             step = 0.5 * (hi - lo)
             t = lo + step
         else:

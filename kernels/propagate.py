@@ -107,3 +107,28 @@ def modal(n: ti.template(), W: ti.template(), p: ti.i32, x):
             y[k, 0] += W[p, k, j, 0] * x[j]
             y[k, 1] += W[p, k, j, 1] * x[j]
     return y
+
+
+@ti.func
+def hermite_extremum(q0: ti.f64, dq0: ti.f64, q1: ti.f64, dq1: ti.f64, tau: ti.f64):
+    """(theta, value) of the interior extremum of the cubic Hermite interpolant of q over a
+    segment of length tau (values and rates at its ends), where the rate changes sign;
+    theta = -1 where it does not."""
+    c1 = tau * dq0
+    c2 = 3.0 * (q1 - q0) - tau * (2.0 * dq0 + dq1)
+    c3 = 2.0 * (q0 - q1) + tau * (dq0 + dq1)
+    theta, value = -1.0, q0
+    if dq0 * dq1 < 0.0:
+        qa, qb = 3.0 * c3, 2.0 * c2  # p'(theta) = qa theta^2 + qb theta + c1: one root in (0, 1)
+        theta = -c1 / qb
+        disc = qb * qb - 4.0 * qa * c1
+        if ti.abs(qa) > 1e-12 * ti.abs(qb) and disc >= 0.0:
+            root = -0.5 * (qb + ti.math.sign(qb) * ti.sqrt(disc))
+            theta = root / qa
+            if not (theta > 0.0 and theta < 1.0):
+                theta = c1 / root
+        if theta > 0.0 and theta < 1.0:
+            value = q0 + theta * (c1 + theta * (c2 + theta * c3))
+        else:
+            theta = -1.0
+    return theta, value
