@@ -5,13 +5,17 @@ Floor displacements are relative to the base mat, lists bottom storey first, SI 
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from .errors import InputError
+
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10
+    import tomli as tomllib
 
 G = 9.81  # m/s^2, the paper's value
 

@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.linalg import eigh
-from scipy.optimize import minimize_scalar
+from scipy.optimize import brentq, minimize_scalar
 
 MODELS = ("FM1", "FM2", "FM3", "fixed")
 PEAKS = ("base_disp_max", "top_disp_max", "top_acc_max", "drift_max",
@@ -37,6 +37,8 @@ PEAKS = ("base_disp_max", "top_disp_max", "top_acc_max", "drift_max",
 # within 0.03 % of the true peak (see _sample_spacing)
 _PEAK_MARGIN = 0.02
 _MAX_EVENTS_PER_INTERVAL = 1000   # beyond this the phase logic is chattering: stop loudly
+_GRAZE_SPACING = 2e-4   # s: dense-output samples that look for crossings between solver steps
+_GRAZE_SPEED = 1e-12    # m/s: a base speed this far past zero is a touch, not round-off
 
 
 @dataclass(frozen=True)
@@ -235,15 +237,47 @@ def _integrate(structure: _System, acc: np.ndarray, dt: float, rtol: float):
                             dense_output=True, events=events_fn)
             if res.status < 0:
                 raise RuntimeError(f"solve_ivp failed at t = {t:.12g} s: {res.message}")
-            t1 = float(res.t[-1])
+            t1, y1, status = float(res.t[-1]), res.y[:, -1].copy(), res.status
+            graze = _graze(structure, ground, res.sol, t, t1, s) if (s or slides) else None
+            if graze is not None:
+                t1, y1, status = graze, res.sol(graze), 1
             if t1 > t:
                 segments.append(Segment(t, t1, "slip" if s else "stick", s, res.sol))
-            t, y = t1, res.y[:, -1].copy()
-            if res.status == 1:
+            t, y = t1, y1
+            if status == 1:
                 s, kind = _switch(structure, y, ground(t), s)
                 if kind:
                     events.append((t, kind))
     return segments, events, y
+
+
+def _graze(structure: _System, ground, sol, t0: float, t1: float, s: int) -> float | None:
+    """The first time inside (t0, t1) where the phase has ended although solve_ivp saw no sign
+    change at its step ends: |F_req| rising above F_s and back within a step (stick), or the
+    base speed touching zero and leaving it on the same side (slip). Sampled every
+    _GRAZE_SPACING on the dense output, then located with brentq."""
+    m = max(int(math.ceil((t1 - t0) / _GRAZE_SPACING)), 2)
+    ts = np.linspace(t0, t1, m + 1)[1:-1]
+    if len(ts) == 0:
+        return None
+    Y = sol(ts)
+    n = structure.n
+    if s == 0:
+        F = (np.sum(structure.K_f @ Y[:n], axis=0) + np.sum(structure.C_f @ Y[n + 1:2 * n + 1], axis=0)
+             - structure.m_b * np.array([ground(t) for t in ts]))
+        g = np.abs(F) - structure.friction.F_s
+        event = lambda t: abs(_holding_force(structure, sol(t), ground(t))) - structure.friction.F_s  # noqa: E731
+    else:
+        g = -s * Y[-1] - _GRAZE_SPEED
+        event = lambda t: -s * sol(t)[-1] - _GRAZE_SPEED  # noqa: E731
+    hits = np.nonzero(g > 0.0)[0]
+    if len(hits) == 0:
+        return None
+    i = hits[0]
+    lo = ts[i - 1] if i > 0 else t0
+    if event(lo) > 0.0:
+        return None   # the phase starts beyond its own threshold: not a graze
+    return brentq(event, lo, ts[i], xtol=1e-14, rtol=4 * np.finfo(float).eps)
 
 
 def _switch(structure: _System, y: np.ndarray, ug: float, s: int) -> tuple[int, str | None]:

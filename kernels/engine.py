@@ -16,7 +16,7 @@ import taichi as ti
 
 from .friction import FM3, breakaway_force, sliding_force
 from .modal import SLIP, STICK
-from .phases import (advance, event_g, floor_mass_sum, floor_momentum, holding_force, locate_event,
+from .phases import (advance, event_g, floor_moment, floor_momentum, holding_force, locate_event,
                      phase_signal, phase_signal_value, rates)
 from .propagate import hermite_extremum, load_phase, modal, modal_factors
 from .stribeck import stribeck_ramp
@@ -40,7 +40,7 @@ def powers(n: ti.template(), floor: ti.template(), C, m_t: ti.f64, phase: ti.i32
             P_d += x[n + i] * C[i, j] * x[n + j]
             dP_d += 2.0 * x[n + i] * C[i, j] * acc[j]
     mom = m_t * vb + floor_momentum(n, floor, x)
-    dmom = m_t * ab + floor_mass_sum(n, floor, acc)
+    dmom = m_t * ab + floor_moment(n, floor, acc)
     P_f, dP_f = 0.0, 0.0
     if phase == SLIP:
         P_f, dP_f = F * vb, dF * vb + F * ab

@@ -36,7 +36,7 @@ def floor_momentum(n: ti.template(), floor: ti.template(), v):
 
 @ti.func
 def floor_moment(n: ti.template(), floor: ti.template(), v):
-    """(M_f r)^T of the displacement half of v."""
+    """(M_f r)^T of the first n entries of v (the displacement half of a state)."""
     p = 0.0
     for i in ti.static(range(n)):
         p += floor[0, i] * v[i]
@@ -80,16 +80,8 @@ def rates(n: ti.template(), acc_c, floor: ti.template(), m_t: ti.f64, phase: ti.
             acc[i] += acc_c[i, j] * x[j]
     ab = 0.0
     if phase == SLIP:
-        ab = -(floor_mass_sum(n, floor, acc) + F) / m_t - ag
+        ab = -(floor_moment(n, floor, acc) + F) / m_t - ag
     return acc, ab
-
-
-@ti.func
-def floor_mass_sum(n: ti.template(), floor: ti.template(), v):
-    p = 0.0
-    for i in ti.static(range(n)):
-        p += floor[0, i] * v[i]
-    return p
 
 
 @ti.func
