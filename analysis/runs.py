@@ -13,6 +13,7 @@ import numbers
 import os
 import tempfile
 import time
+import warnings
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
@@ -22,6 +23,7 @@ import numpy as np
 import pandas as pd
 
 from kernels.batch import Batch, PackedRecords, run_batch
+from kernels.engine import MAX_EVENTS_PER_SEGMENT
 from kernels.friction import MODELS
 from kernels.modal import phase_systems
 
@@ -207,6 +209,7 @@ def simulate(cases: list[SimulationParams], *, wheres: list[Where] | None = None
         start = time.perf_counter()
         result = _launch(launch, cases, history)
         seconds = time.perf_counter() - start
+        _warn_anomalies(result.peaks["anomalies"], launch)
         peaks.append(pd.DataFrame({name: result.peaks[name] for name in PEAK_COLUMNS},
                                   index=launch.rows))
         histories.update({launch.rows[j]: h for j, h in result.histories.items()})
@@ -218,6 +221,17 @@ def simulate(cases: list[SimulationParams], *, wheres: list[Where] | None = None
     table = pd.concat([pd.DataFrame([_case(p, r) for p, r in zip(cases, records)]),
                        pd.concat(peaks).sort_index()], axis=1)
     return Simulated(table, buildings, records, histories)
+
+
+def _warn_anomalies(anomalies: np.ndarray, launch: _Launch) -> None:
+    """The engine gives up on a segment after MAX_EVENTS_PER_SEGMENT events (chattering):
+    say so, the peaks of those runs are suspect."""
+    bad = np.nonzero(anomalies)[0]
+    if len(bad):
+        warnings.warn(f"{launch.building.name}: {len(bad)} simulation(s) hit the engine's limit "
+                      f"of {MAX_EVENTS_PER_SEGMENT} phase events in one segment (rows "
+                      f"{', '.join(str(launch.rows[i] + 1) for i in bad[:10])}); their results "
+                      "are suspect", RuntimeWarning, stacklevel=3)
 
 
 def run_cases(cases: pd.DataFrame, *, source: str, defaults: SimulationParams = _DEFAULTS,
