@@ -1,4 +1,4 @@
-"""The stickslip command: `run` (one simulation, or a cases file) and `bench`.
+"""The stickslip command: `run` (one simulation, or a cases file), `bench` and `paper`.
 
 Bad input (InputError, a missing or unwritable file) ends with one line on stderr,
 `stickslip: error: ...`, and exit code 2, never a traceback.
@@ -14,6 +14,7 @@ import numbers
 import os
 import sys
 import time
+from pathlib import Path
 
 # stdout carries results (one JSON object a line for bench --json): no Taichi banner there.
 os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "False")
@@ -23,6 +24,7 @@ import pandas as pd  # noqa: E402
 from kernels.batch import DEFAULT_SUBSTEPS  # noqa: E402
 from kernels.engine import ensure_taichi  # noqa: E402
 
+from . import paper  # noqa: E402
 from .errors import InputError  # noqa: E402
 from .records import find_record  # noqa: E402
 from .runs import (  # noqa: E402
@@ -94,6 +96,17 @@ def _parser() -> argparse.ArgumentParser:
     bench.add_argument("--seed", type=int, default=0, help="random seed (default %(default)s)")
     bench.add_argument("--json", action="store_true", help="one JSON object per model")
     bench.set_defaults(command=_bench)
+    paper_cmd = commands.add_parser(
+        "paper", help="reproduce the paper's Tables 1-4 and Figures 4-8",
+        description="Rerun the paper's study (the 4-storey building for Tables 1-4 and "
+        "Figures 6-8, the SDOF spectra of Figures 4-5) and write CSV tables and a PDF report "
+        "with every computed number next to the published one.")
+    paper_cmd.add_argument("--record", metavar="SPEC",
+                           help=f"the paper's El Centro 1940 S00E: {paper.PAPER_RECORD} "
+                                "(found through STICKSLIP_RECORDS) or a file path (required)")
+    paper_cmd.add_argument("--out", default="reports/paper/", metavar="FOLDER",
+                           help="where the report goes (default %(default)s)")
+    paper_cmd.set_defaults(command=_paper)
     return parser
 
 
@@ -234,6 +247,59 @@ def _bench_line(r: dict) -> str:
 def _json_safe(result: dict) -> dict:
     """NaN (no check asked for) as null: JSON has no NaN."""
     return {k: None if isinstance(v, float) and math.isnan(v) else v for k, v in result.items()}
+
+
+# --- paper -----------------------------------------------------------------------------------
+
+def _paper(args) -> None:
+    if args.record is None:
+        raise InputError(f"the paper's record is El Centro 1940 S00E ({paper.PAPER_RECORD}, "
+                         f"PGA {paper.PAPER_PGA_G} g, 0.02 s, first {paper.DURATION:g} s); give "
+                         f"it as --record {paper.PAPER_RECORD} with STICKSLIP_RECORDS set to the "
+                         "folder that holds it, or as --record PATH", source="--record")
+    with blame("--record", "record"):
+        record = str(find_record(args.record))
+    Path(args.out).mkdir(parents=True, exist_ok=True)  # before the run, not after
+    result = paper.reproduce(record, progress=_progress_bar)
+    paths = paper.write(result, args.out)
+    if not result.record["is_paper"]:
+        print(f"note: {result.record['name']} is not the paper's record {paper.PAPER_RECORD}; "
+              "the numbers are not expected to match")
+    for table in (1, *paper.TABLE_MU_D):
+        print(_grid_text(paper.TITLES[table], paper.grid(result.tables, table)))
+    print(_agreement(result.tables))
+    print(f"{_count_of(len(paths), 'file')} -> {args.out} ({result.seconds:.1f} s)")
+
+
+def _progress_bar(launch: LaunchReport, width: int = 40) -> None:
+    done = width * launch.index // launch.total
+    end = "\n" if launch.index == launch.total else ""
+    print(f"\rlaunches [{'#' * done}{'.' * (width - done)}] {launch.index}/{launch.total}",
+          end=end, file=sys.stderr, flush=True)
+
+
+def _grid_text(title: str, grid: paper.Grid) -> str:
+    """A table for the terminal: each cell computed/published, '*' past paper.MARK_PCT %."""
+    labels = len(grid.header) - len(grid.marks[0])
+    lines = [title + ": computed/published, * more than "
+             f"{paper.MARK_PCT:g} % apart"]
+    width = [6] * labels + [max(len(f"{c}/{p}*") for row in grid.cells
+                                for c, p in row[labels:])] * len(grid.marks[0])
+    lines.append(" ".join(h.rjust(w) for h, w in zip(grid.header, width)))
+    for row, marks in zip(grid.cells, grid.marks):
+        text = list(row[:labels]) + [(f"{c}/{p}" if p else c) + ("*" if m else " ")
+                                     for (c, p), m in zip(row[labels:], marks)]
+        lines.append(" ".join(t.rjust(w) for t, w in zip(text, width)).rstrip())
+    return "\n".join(lines) + "\n"
+
+
+def _agreement(tables: pd.DataFrame) -> str:
+    ratio = tables[(tables["table"] > 1) & tables["model"].isin(["FM2", "FM3"])]
+    fixed = tables[tables["model"] == "fixed"]
+    t1 = tables[tables["table"] == 1]
+    within = lambda t, pct: f"{int((t['diff_pct'].abs() <= pct).sum())}/{len(t)}"  # noqa: E731
+    return (f"Table 1 within 1 %: {within(t1, 1)}; FM2/FM1 and FM3/FM1 ratios within 3 %: "
+            f"{within(ratio, 3)}; fixed-base ratios within 1 %: {within(fixed, 1)}")
 
 
 if __name__ == "__main__":

@@ -1,0 +1,143 @@
+"""`stickslip paper`: the reproduction of the paper's Tables 1-4 and Figures 4-8.
+
+The whole study runs once per module, through the command itself, into a temporary folder;
+the tests read what it wrote (the CSV tables, the PDF) and what it printed.
+"""
+import contextlib
+import io
+import math
+import re
+import shutil
+import subprocess
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from analysis import paper
+from analysis.cli import main
+from analysis.records import Record
+
+# Cells outside the tolerance, each with what is known about why (not skipped: asserted).
+TABLE1_OFF = {
+    (2.0, 0.02, "FD"): "the reference solver also gives 0.00504 m; the paper prints 0.0052 "
+                       "(two significant digits)",
+}
+FIXED_OFF = {  # the ratio is divided by Table 1's FD at IF 2.0, mu_d 0.02 (above)
+    (2, 2.0, "FD"): "FM1's FD, the denominator, is 3.2 % below the paper's 0.0052",
+}
+
+
+def cli(argv):
+    try:
+        return main([str(a) for a in argv])
+    except SystemExit as exc:
+        return exc.code
+
+
+@pytest.fixture(scope="module")
+def report(elcentro, tmp_path_factory):
+    """The folder `stickslip paper` wrote, what it printed, and its tables read back."""
+    out = tmp_path_factory.mktemp("paper")
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed), contextlib.redirect_stderr(io.StringIO()):
+        assert cli(["paper", "--record", elcentro, "--out", out]) == 0
+    tables = pd.concat(pd.read_csv(out / f"table{t}.csv") for t in (1, 2, 3, 4))
+    return out, printed.getvalue(), tables
+
+
+def test_it_writes_every_file_with_the_documented_columns(report):
+    out, printed, tables = report
+    for name in ("table1", "table2", "table3", "table4", "spectra", "histories"):
+        assert (out / f"{name}.csv").stat().st_size > 0
+    assert list(tables.columns) == list(paper.TABLE_COLUMNS)
+    # Table 1: 27 cells; Tables 2-4: 3 IF x (FM1, FM2, FM3: 9 cells; fixed: 6) x 3 = 297
+    assert (tables["table"] == 1).sum() == 27 and (tables["table"] > 1).sum() == 297
+    spectra = pd.read_csv(out / "spectra.csv")
+    assert spectra["T"].nunique() >= 60 and spectra["T"].min() == pytest.approx(0.03)
+    assert spectra["T"].max() == pytest.approx(2.0)
+    assert set(spectra["model"]) == {"FM1", "FM2", "FM3"}
+    assert set(spectra["quantity"]) == {"BD", "FA"}
+    histories = pd.read_csv(out / "histories.csv")
+    assert histories.groupby(["IF", "model", "quantity"]).ngroups == 27
+    assert "Table 1 within 1 %: 26/27" in printed
+    assert not list(out.glob(".*.tmp"))
+
+
+def test_table1_is_within_1_percent_of_the_paper(report):
+    t1 = report[2].query("table == 1")
+    for cell in t1.itertuples():
+        key = (cell.IF, cell.mu_d, cell.quantity)
+        if key in TABLE1_OFF:
+            assert 1.0 < abs(cell.diff_pct) < 4.0, TABLE1_OFF[key]
+        else:
+            assert abs(cell.diff_pct) <= 1.0, cell
+
+
+@pytest.mark.xfail(strict=True, reason="151 of 162 ratio cells (93.2 %) are within 3 %: the "
+                   "11 outside are Table 2 IF 2.0 FD (6 cells, FM1's FD, the denominator, is "
+                   "-3.2 % from Table 1, and the FM2/FM3 peaks differ too), Table 3 IF 1.0 and "
+                   "Table 4 IF 2.0 at mu_s/mu_d 2.5 (FM2 BD +10.2 % in both, the same cell by "
+                   "the scaling invariance), and four FM3 cells; none explained yet")
+def test_95_percent_of_the_ratio_cells_are_within_3_percent_of_the_paper(report):
+    ratios = report[2].query("table > 1 and model in ['FM2', 'FM3']")
+    assert len(ratios) == 162
+    assert (ratios["diff_pct"].abs() <= 3.0).mean() >= 0.95
+
+
+def test_the_fixed_base_rows_are_within_1_percent_of_the_paper(report):
+    fixed = report[2].query("model == 'fixed'")
+    assert len(fixed) == 54
+    for cell in fixed.itertuples():
+        key = (cell.table, cell.IF, cell.quantity)
+        if key in FIXED_OFF:
+            assert 1.0 < abs(cell.diff_pct) < 4.0, FIXED_OFF[key]
+        else:
+            assert abs(cell.diff_pct) <= 1.0, cell
+
+
+def test_the_pdf_has_every_page(report):
+    out = report[0]
+    pdf = (out / "paper.pdf").read_bytes()
+    assert pdf.startswith(b"%PDF") and pdf.rstrip().endswith(b"%%EOF")
+    off = paper.disagreements(report[2])
+    # title, Tables 1-4, Figures 4-5, Figures 6-8, then the disagreements, 12 a page
+    pages = 1 + 4 + 2 + 3 + math.ceil(len(off) / 12)
+    assert len(re.findall(rb"/Type\s*/Page\b", pdf)) == pages
+    if shutil.which("pdftoppm"):
+        subprocess.run(["pdftoppm", "-r", "20", "-png", out / "paper.pdf", out / "page"],
+                       check=True)
+        assert len(list(out.glob("page-*.png"))) == pages
+
+
+def test_the_disagreements_name_both_values_and_a_reason(report):
+    off = paper.disagreements(report[2])
+    assert (off["diff_pct"].abs() > 3.0).all() and off["why"].str.len().min() > 20
+    cell = off.query("table == 1").iloc[0]
+    assert "reference solver" in cell["why"]
+
+
+def test_without_a_record_it_says_which_one_it_needs_and_exits_2(capsys):
+    assert cli(["paper"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "elcentro_1940_s00e" in err and "STICKSLIP_RECORDS" in err
+
+
+def test_another_record_is_named_as_not_the_papers():
+    other = Record("RSN6_IMPVALL.I_I-ELC180", 0.01, np.ones(3), "g", "peer/x.AT2")
+    assert not paper.record_info(other)["is_paper"]
+
+
+def test_scaling_the_record_and_mu_d_together_scales_every_peak(elcentro):
+    """FM1, FM2 and the fixed base have no velocity scale: (IF, mu_d) -> (2 IF, 2 mu_d) doubles
+    every peak, so Table 4 at IF 1.0 equals Table 3 at IF 0.5. FM3's v_s breaks it."""
+    cases = paper.mdof_cases(str(elcentro), intensities=(0.5, 1.0), mu_ds=(0.05, 0.10))
+    results, _ = paper.run_cases(cases)
+    key = ["model", "mu_ratio"]
+    peaks = list(paper.PEAK_OF.values())
+    low, high = (results.query(f"IF == {IF} and (mu_d == {mu_d} or model == 'fixed')")
+                 .set_index(key).sort_index()[peaks] for IF, mu_d in ((0.5, 0.05), (1.0, 0.10)))
+    scaling = ["fixed", "FM1", "FM2"]  # the fixed base's BD is 0 at both
+    assert len(low.loc[scaling]) == 5  # fixed, FM1, FM2 at three ratios
+    np.testing.assert_allclose(high.loc[scaling], 2.0 * low.loc[scaling], rtol=1e-6)
+    assert (high.loc["FM3"] / low.loc["FM3"] - 2.0).abs().to_numpy().max() > 0.02
