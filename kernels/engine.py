@@ -271,7 +271,8 @@ def simulate_kernel(
                             F = sliding_force(mdl, d, 0.0, F_d, F_s, vs, dl)
                             dF = 0.0
                     done += tau
-                    events += 1
+                    if event:
+                        events += 1
                     if slot >= 0 and row < hist.shape[1]:
                         hist[slot, row, 0] = k * dt + j * h + done
                         hist[slot, row, 1] = a1
