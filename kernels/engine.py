@@ -14,7 +14,7 @@ integrated per segment with the endpoint-corrected trapezoid rule (fourth order)
 """
 import taichi as ti
 
-from .friction import FM3, breakaway_force, sliding_force
+from .friction import FM3, breakaway_force, sliding_force, stribeck_force
 from .modal import SLIP, STICK
 from .phases import (advance, event_g, floor_moment, floor_momentum, holding_force, locate_event,
                      phase_signal, phase_signal_value, rates)
@@ -27,6 +27,8 @@ HISTORY = ("time", "ground_acc", "base_disp", "base_vel", "friction", "phase")  
 MAX_EVENTS_PER_SEGMENT = 32
 TIME_EPS = 1e-14  # s: a rest of a segment shorter than this is round-off, not time
 GRAZE = 1e-3  # an interior extremum of the phase signal this close to its threshold is checked
+STIFFNESS_TAU = 0.25  # FM3: largest |dF/dv| tau / m_b of a slip segment
+MIN_FRACTION = 1.0 / 64.0  # FM3: the shortest slip segment, as a fraction of a full one
 
 
 @ti.func
@@ -85,6 +87,19 @@ def segment_peak(peak: ti.f64, q0: ti.f64, dq0: ti.f64, q1: ti.f64, dq1: ti.f64,
         theta, value = hermite_extremum(q0, dq0, q1, dq1, tau)
         peak = ti.max(peak, ti.abs(value))
     return peak
+
+
+@ti.func
+def stiffness(d: ti.f64, vb: ti.f64, ab: ti.f64, tau: ti.f64, F_d: ti.f64, F_s: ti.f64,
+              vs: ti.f64, dl: ti.f64) -> ti.f64:
+    """|dF/dv| tau of the Stribeck law over a slip segment: the larger of its values at the
+    start speed and at the speed extrapolated to the segment's end (0 if it would halt)."""
+    v_end = vb + ab * tau
+    if d * v_end < 0.0:
+        v_end = 0.0
+    F0, k0 = stribeck_force(d, vb, F_d, F_s, vs, dl)
+    F1, k1 = stribeck_force(d, v_end, F_d, F_s, vs, dl)
+    return ti.max(ti.abs(k0), ti.abs(k1)) * tau
 
 
 @ti.func
@@ -179,6 +194,17 @@ def simulate_kernel(
                     event = False
                     slid = True
                     if stribeck == 1 and phase == SLIP:
+                        # at low speed the Stribeck law is stiff: friction falls as the base
+                        # speeds up, at a rate |dF/dv| / m_b (the base mass takes a base force
+                        # first); segments are halved until that rate times tau is small
+                        if not cached:
+                            acc0, ab0 = rates(n, acc_c, floor, m_t, phase, x, a0, F)
+                            q0, dq0 = responses(n, top_row, x, acc0, ub, vb)
+                        while (stiffness(d, vb, ab0, tau, F_d, F_s, vs, dl) > STIFFNESS_TAU * m_b
+                               and tau > MIN_FRACTION * h):
+                            tau *= 0.5
+                            fac = modal_factors(n, lam_c, tau)
+                            fac_mid = modal_factors(n, lam_c, 0.5 * tau)
                         s1, s2, slid = stribeck_ramp(n, cv_c, beta_c, fac_mid, fac, y,
                                                      floor_momentum(n, floor, x), vb, F, a0, sa,
                                                      tau, m_t, d, F_d, F_s, vs, dl, F_N, 0, dF)
