@@ -105,7 +105,8 @@ def test_cases_file_one_launch_per_building_rows_in_order_equal_to_single_runs(
     assert [len(records.length) for _, records, _ in launches] == [2, 2]  # 5 s and 3 s, packed
     assert sorted(p.name for p in tmp_path.iterdir()) == ["cases.csv", "results.csv"]  # no temp
 
-    results = pd.read_csv(out, float_precision="round_trip")  # the floats back to the last bit
+    exact = lambda text: float(text) if text else math.nan  # noqa: E731  (float(str) is exact)
+    results = pd.read_csv(out, converters={c: exact for c in PEAK_COLUMNS})
     assert list(results.columns) == [*CASE_COLUMNS, "pga_g", *PEAK_COLUMNS]
     given = pd.read_csv(cases)
     assert list(results["building"]) == list(given["building"])
