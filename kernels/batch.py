@@ -6,7 +6,7 @@ from typing import Sequence
 
 import numpy as np
 
-from .engine import HISTORY, OUTPUTS, ensure_taichi, simulate_kernel
+from .engine import HISTORY, OUTPUTS, ensure_taichi, prepare_compile, simulate_kernel
 from .modal import PhaseSystems
 
 DEFAULT_SUBSTEPS = 2  # 0.01 s segments on 0.02 s records: peaks within 2e-4 of the reference
@@ -74,6 +74,7 @@ def run_batch(systems: PhaseSystems, records: PackedRecords, batch: Batch, *, g:
     ensure_taichi()
     n_sim = len(batch)
     nd = systems.n_dof
+    prepare_compile(nd)
     slots = np.full(n_sim, -1, dtype=np.int32)
     for slot, sim in enumerate(history):
         slots[sim] = slot

@@ -190,6 +190,9 @@ def simulate_kernel(
                         fac = modal_factors(n, lam_c, tau)
                         if stribeck == 1 and phase == SLIP:
                             fac_mid = modal_factors(n, lam_c, 0.5 * tau)
+                    if not cached:
+                        acc0, ab0 = rates(n, acc_c, floor, m_t, phase, x, a0, F)
+                        q0, dq0 = responses(n, top_row, x, acc0, ub, vb)
                     s1, s2 = 0.0, 0.0  # friction ramp over the segment (FM3 slip)
                     event = False
                     slid = True
@@ -197,9 +200,6 @@ def simulate_kernel(
                         # at low speed the Stribeck law is stiff: friction falls as the base
                         # speeds up, at a rate |dF/dv| / m_b (the base mass takes a base force
                         # first); segments are halved until that rate times tau is small
-                        if not cached:
-                            acc0, ab0 = rates(n, acc_c, floor, m_t, phase, x, a0, F)
-                            q0, dq0 = responses(n, top_row, x, acc0, ub, vb)
                         while (stiffness(d, vb, ab0, tau, F_d, F_s, vs, dl) > STIFFNESS_TAU * m_b
                                and tau > MIN_FRACTION * h):
                             tau *= 0.5
@@ -212,9 +212,6 @@ def simulate_kernel(
                                                F, s1, s2, a0, sa, tau)
                     a1 = a0 + sa * tau
                     F_end = F + (s1 + s2 * tau) * tau
-                    if not cached:
-                        acc0, ab0 = rates(n, acc_c, floor, m_t, phase, x, a0, F)
-                        q0, dq0 = responses(n, top_row, x, acc0, ub, vb)
                     acc1, ab1 = rates(n, acc_c, floor, m_t, phase, x1, a1, F_end)
                     # does the phase end in this segment? At its end, or inside it: the cubic
                     # Hermite interpolant of the phase signal flags an interior extremum that
@@ -340,5 +337,17 @@ def ensure_taichi(arch=None) -> None:
     from taichi.lang import impl
     if impl.get_runtime().prog is not None:
         return
-    ti.init(arch=arch or ti.cpu, default_fp=ti.f64, offline_cache=True, log_level=ti.WARN,
-            cfg_optimization=False)
+    ti.init(arch=arch or ti.cpu, default_fp=ti.f64, offline_cache=True, log_level=ti.WARN)
+
+
+# Taichi's CFG optimisation makes this kernel about 25 % faster, but its store-to-load
+# forwarding grows fast with the kernel's size: 65 s to compile four storeys on 2 cores,
+# minutes for eight. Kept for small buildings, where speed matters most; larger storey
+# counts compile without it (10 s for eight storeys).
+CFG_OPTIMISED_UP_TO = 4
+
+
+def prepare_compile(n_dof: int) -> None:
+    """Set Taichi's compile options for the kernel of n_dof storeys (taken at its first launch)."""
+    from taichi.lang import impl
+    impl.current_cfg().cfg_optimization = n_dof <= CFG_OPTIMISED_UP_TO
