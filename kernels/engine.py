@@ -7,7 +7,8 @@ event is located to 1e-11 s (kernels/phases.py), the state is taken there, the n
 decided, and the rest of the segment is run from the located state.
 
 Under FM3 the friction force over a slip segment is a collocated quadratic in time
-(kernels/stribeck.py); under FM1/FM2 it is constant and the whole response is exact.
+(kernels/stribeck.py), on segments shortened where the Stribeck law is stiff (low speed);
+under FM1/FM2 it is constant and the whole response is exact.
 Peaks are read from the cubic Hermite interpolant of each response over every segment
 (values and rates at its ends, so maxima between samples are not missed); energies are
 integrated per segment with the endpoint-corrected trapezoid rule (fourth order).
