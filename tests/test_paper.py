@@ -64,14 +64,20 @@ def test_it_writes_every_file_with_the_documented_columns(report):
     assert not list(out.glob(".*.tmp"))
 
 
-def test_table1_is_within_1_percent_of_the_paper(report):
-    t1 = report[2].query("table == 1")
-    for cell in t1.itertuples():
-        key = (cell.IF, cell.mu_d, cell.quantity)
-        if key in TABLE1_OFF:
-            assert 1.0 < abs(cell.diff_pct) < 4.0, TABLE1_OFF[key]
+def assert_within_1_percent(cells: pd.DataFrame, off: dict, key_of) -> None:
+    """Every cell within 1 % of the paper, but those named in `off` (with their reason),
+    which must stay between 1 % and 4 % off."""
+    for cell in cells.itertuples():
+        key = key_of(cell)
+        if key in off:
+            assert 1.0 < abs(cell.diff_pct) < 4.0, off[key]
         else:
             assert abs(cell.diff_pct) <= 1.0, cell
+
+
+def test_table1_is_within_1_percent_of_the_paper(report):
+    t1 = report[2].query("table == 1")
+    assert_within_1_percent(t1, TABLE1_OFF, lambda cell: (cell.IF, cell.mu_d, cell.quantity))
 
 
 @pytest.mark.xfail(strict=True, reason="151 of 162 ratio cells (93.2 %) are within 3 %: the "
@@ -88,12 +94,7 @@ def test_95_percent_of_the_ratio_cells_are_within_3_percent_of_the_paper(report)
 def test_the_fixed_base_rows_are_within_1_percent_of_the_paper(report):
     fixed = report[2].query("model == 'fixed'")
     assert len(fixed) == 54
-    for cell in fixed.itertuples():
-        key = (cell.table, cell.IF, cell.quantity)
-        if key in FIXED_OFF:
-            assert 1.0 < abs(cell.diff_pct) < 4.0, FIXED_OFF[key]
-        else:
-            assert abs(cell.diff_pct) <= 1.0, cell
+    assert_within_1_percent(fixed, FIXED_OFF, lambda cell: (cell.table, cell.IF, cell.quantity))
 
 
 def test_the_pdf_has_every_page(report):
