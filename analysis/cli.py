@@ -21,7 +21,7 @@ os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "False")
 
 import pandas as pd  # noqa: E402
 
-from kernels.batch import DEFAULT_SUBSTEPS  # noqa: E402
+from kernels.batch import DEFAULT_SEGMENT  # noqa: E402
 from kernels.engine import ensure_taichi  # noqa: E402
 
 from . import paper  # noqa: E402
@@ -228,8 +228,8 @@ def _bench(args) -> None:
         record = find_record(args.record)
     if not args.json:
         print(f"{BENCH_BUILDING}, first {BENCH_DURATION:g} s of {record.stem}, {args.n} "
-              f"simulations per model, {DEFAULT_SUBSTEPS} substeps per record step (engine "
-              f"default), seed {args.seed}")
+              f"simulations per model, segments of {DEFAULT_SEGMENT:g} s (engine default), "
+              f"seed {args.seed}")
         print(f"{'model':<6}{'n':>8}{'sims/s':>10}{'compile_s':>11}{'run_s':>8}"
               f"{'max_rel_err':>13}  reference check")
     for model in BENCH_MODELS:

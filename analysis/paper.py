@@ -15,7 +15,7 @@ from typing import Callable
 import numpy as np
 import pandas as pd
 
-from kernels.batch import DEFAULT_SUBSTEPS
+from kernels.batch import DEFAULT_SEGMENT
 
 from .paper_data import KNOWN, MU_RATIOS, QUANTITIES, RATIOS, TABLE1, TABLE_MU_D, V_S
 from .records import G_STANDARD
@@ -376,7 +376,7 @@ def _title_page(result: Reproduction):
         f"              mu_d = {SPECTRA['mu_d']:g}, mu_s/mu_d = 1.5 (v_s 0.08) and 2.5 "
         "(v_s 0.0423 m/s)", "",
         f"integrator    event-accurate stick/slip: transitions located as events; "
-        f"{DEFAULT_SUBSTEPS} substeps per record step;",
+        f"segments of at most {DEFAULT_SEGMENT:g} s;",
         "              f64; peaks Hermite-interpolated over every segment (grid and events)",
         f"run time      {result.seconds:.1f} s", "",
         f"Tables: each cell computed (published); shaded where they differ by more than "

@@ -9,7 +9,14 @@ import numpy as np
 from .engine import HISTORY, OUTPUTS, ensure_taichi, prepare_compile, simulate_kernel
 from .modal import PhaseSystems
 
-DEFAULT_SUBSTEPS = 2  # 0.01 s segments on 0.02 s records: peaks within 2e-4 of the reference
+# Longest segment: 2 per step of a 0.02 s record, peaks within 1e-4 of the reference solver
+# (README, Engine). Records with dt <= 0.01 s run one segment per step.
+DEFAULT_SEGMENT = 0.01  # s
+
+
+def substeps_for(dt: np.ndarray, segment: float = DEFAULT_SEGMENT) -> np.ndarray:
+    """Segments per record step so that none is longer than `segment`."""
+    return np.maximum(1, np.ceil(np.asarray(dt) / segment - 1e-9)).astype(np.int32)
 
 
 @dataclass(frozen=True)
@@ -69,8 +76,11 @@ def history_columns(n_storeys: int) -> list[str]:
 
 
 def run_batch(systems: PhaseSystems, records: PackedRecords, batch: Batch, *, g: float = 9.81,
-              substeps: int = DEFAULT_SUBSTEPS, history: Sequence[int] = ()) -> BatchResult:
-    """Run every simulation of the batch in one kernel launch."""
+              substeps: int | None = None, history: Sequence[int] = ()) -> BatchResult:
+    """Run every simulation of the batch in one kernel launch.
+
+    substeps: segments per record step for every record; None: substeps_for(dt).
+    """
     ensure_taichi()
     n_sim = len(batch)
     nd = systems.n_dof
@@ -78,16 +88,19 @@ def run_batch(systems: PhaseSystems, records: PackedRecords, batch: Batch, *, g:
     slots = np.full(n_sim, -1, dtype=np.int32)
     for slot, sim in enumerate(history):
         slots[sim] = slot
+    per_record = (substeps_for(records.dt) if substeps is None
+                  else np.full(len(records.dt), substeps, dtype=np.int32))
     # rows: every segment end, one more per event; 2x the segments is ample in practice
-    longest = int(records.length[batch.record[list(history)]].max()) if len(history) else 2
-    cap = 2 * (longest - 1) * substeps + 1
-    hist = np.zeros((max(len(history), 1), cap if len(history) else 1, 6 + 2 * nd))
+    logged = batch.record[list(history)]
+    segments = (records.length[logged] - 1) * per_record[logged]
+    cap = 2 * int(segments.max()) + 1 if len(history) else 1
+    hist = np.zeros((max(len(history), 1), cap, 6 + 2 * nd))
     hist_len = np.zeros(max(len(history), 1), dtype=np.int32)
     out = np.zeros((n_sim, len(OUTPUTS)))
-    simulate_kernel(nd, int(substeps), float(g), systems.m_b, systems.m_t,
+    simulate_kernel(nd, float(g), systems.m_b, systems.m_t,
                     systems.A, systems.b, systems.lam, systems.V, systems.W, systems.beta,
                     systems.cv, systems.floor, systems.K, systems.C,
-                    records.acc, records.offset, records.length, records.dt,
+                    records.acc, records.offset, records.length, records.dt, per_record,
                     *batch.arrays(), slots, out, hist, hist_len)
     peaks = {name: out[:, c].copy() for c, name in enumerate(OUTPUTS)}
     for name in ("transitions", "reversals", "anomalies"):

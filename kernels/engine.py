@@ -1,7 +1,8 @@
 """The batched stick-slip kernel: one Taichi thread per simulation, f64.
 
-Each record interval (ground acceleration linear in time) is split into `substeps` equal
-segments. A segment is propagated in closed form in the current phase (kernels/propagate.py);
+Each record interval (ground acceleration linear in time) is split into equal segments,
+`substeps[r]` of them on record r (kernels/batch.py picks them: 0.01 s at most by default).
+A segment is propagated in closed form in the current phase (kernels/propagate.py);
 if the phase ends inside it (breakaway in stick, the base velocity back to zero in slip) the
 event is located to 1e-11 s (kernels/phases.py), the state is taken there, the next phase
 decided, and the rest of the segment is run from the located state.
@@ -116,13 +117,13 @@ def phase_factors(n: ti.template(), fac_phases, p: ti.i32):
 
 @ti.kernel
 def simulate_kernel(
-        n: ti.template(), substeps: ti.i32, g: ti.f64, m_b: ti.f64, m_t: ti.f64,
+        n: ti.template(), g: ti.f64, m_b: ti.f64, m_t: ti.f64,
         A: ti.types.ndarray(), b: ti.types.ndarray(), lam: ti.types.ndarray(),
         V: ti.types.ndarray(), W: ti.types.ndarray(), beta: ti.types.ndarray(),
         cv: ti.types.ndarray(), floor: ti.types.ndarray(), K: ti.types.ndarray(),
         C: ti.types.ndarray(),
         acc: ti.types.ndarray(), rec_off: ti.types.ndarray(), rec_len: ti.types.ndarray(),
-        rec_dt: ti.types.ndarray(),
+        rec_dt: ti.types.ndarray(), rec_substeps: ti.types.ndarray(),
         model: ti.types.ndarray(), mu_d: ti.types.ndarray(), mu_s: ti.types.ndarray(),
         v_s: ti.types.ndarray(), delta: ti.types.ndarray(), rec: ti.types.ndarray(),
         scale: ti.types.ndarray(), hist_slot: ti.types.ndarray(),
@@ -137,6 +138,7 @@ def simulate_kernel(
         r = rec[i]
         sc = scale[i]
         dt = rec_dt[r]
+        substeps = rec_substeps[r]
         h = dt / substeps
         off = rec_off[r]
         top_row = ti.Vector.zero(ti.f64, 2 * n)
