@@ -1,4 +1,4 @@
-"""The stickslip command: `run` (one simulation, or a cases file), `bench` and `paper`.
+"""The stickslip command: `run` (one simulation, or a cases file), `bench`, `paper` and `study`.
 
 Bad input (InputError, a missing or unwritable file) ends with one line on stderr,
 `stickslip: error: ...`, and exit code 2, never a traceback.
@@ -24,7 +24,7 @@ import pandas as pd  # noqa: E402
 from kernels.batch import DEFAULT_SEGMENT  # noqa: E402
 from kernels.engine import ensure_taichi  # noqa: E402
 
-from . import paper  # noqa: E402
+from . import cli_study, paper  # noqa: E402
 from .errors import InputError  # noqa: E402
 from .records import find_record  # noqa: E402
 from .runs import (  # noqa: E402
@@ -107,6 +107,7 @@ def _parser() -> argparse.ArgumentParser:
     paper_cmd.add_argument("--out", default="reports/paper/", metavar="FOLDER",
                            help="where the report goes (default %(default)s)")
     paper_cmd.set_defaults(command=_paper)
+    cli_study.add_parser(commands, _count)
     return parser
 
 

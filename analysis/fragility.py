@@ -106,6 +106,9 @@ def _no_mle(ln_x, n, z) -> str:
     return ""
 
 
+EXTRAPOLATION = math.log(10.0)  # largest ln(theta / highest level) reported as a fit
+
+
 def _fit(ln_x, n, z, start=None) -> tuple[float, float, str]:
     """(theta, beta, '') at the maximum likelihood, or (nan, nan, reason). Empty stripes
     (n_j = 0: a level that a resample of the records happens to miss) carry no information."""
@@ -119,6 +122,9 @@ def _fit(ln_x, n, z, start=None) -> tuple[float, float, str]:
     if not result.success:
         return math.nan, math.nan, f"optimiser: {result.message}"
     ln_theta, ln_beta = result.x
+    if ln_theta > ln_x.max() + EXTRAPOLATION:  # a few exceedances at the top of a flat curve
+        return math.nan, math.nan, (f"median beyond {math.exp(EXTRAPOLATION):g}x the highest "
+                                    "level: too few exceedances to fit")
     return math.exp(ln_theta), math.exp(ln_beta), ""
 
 

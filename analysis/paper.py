@@ -17,7 +17,9 @@ import pandas as pd
 
 from kernels.batch import DEFAULT_SEGMENT
 
+from . import pdf
 from .paper_data import KNOWN, MU_RATIOS, QUANTITIES, RATIOS, TABLE1, TABLE_MU_D, V_S
+from .pdf import COLOURS
 from .records import G_STANDARD
 from .runs import LaunchReport, SimulationParams, simulate, write_atomically, write_csv
 
@@ -110,6 +112,11 @@ def reproduce(record: str = PAPER_RECORD, periods=PERIODS,
                         histories=histories(cases, done.histories),
                         record=record_info(done.records[0]),
                         seconds=time.perf_counter() - start)
+
+
+def history_cases(record: str) -> list[dict]:
+    """Figures 6-8: per IF, FM1, FM2 and FM3 at the history's mu_d and mu_s/mu_d."""
+    return [c for c in mdof_cases(record) if _is_history(c)]
 
 
 def _is_history(case: dict) -> bool:
@@ -286,8 +293,9 @@ def histories(cases: list[dict], runs: dict[int, dict]) -> pd.DataFrame:
 
 # --- writing ---------------------------------------------------------------------------------
 
-def write(result: Reproduction, out) -> list[Path]:
-    """table1.csv ... table4.csv, spectra.csv, histories.csv and paper.pdf in out."""
+def write(result: Reproduction, out, picture: Path | None = None) -> list[Path]:
+    """table1.csv ... table4.csv, spectra.csv, histories.csv and paper.pdf in out; the PDF
+    ends its Figures 6-8 with the picture (a Rerun screenshot of their runs) if given."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     paths = []
@@ -298,35 +306,22 @@ def write(result: Reproduction, out) -> list[Path]:
         paths.append(out / f"{name}.csv")
         write_csv(getattr(result, name), paths[-1])
     paths.append(out / "paper.pdf")
-    write_atomically(paths[-1], lambda tmp: write_pdf(result, tmp))
+    write_atomically(paths[-1], lambda tmp: write_pdf(result, tmp, picture))
     return paths
 
 
 # --- the PDF ---------------------------------------------------------------------------------
 
-PAGE = (11.69, 8.27)   # A4 landscape, inches
-COLOURS = {"FM1": "tab:blue", "FM2": "tab:orange", "FM3": "tab:red"}
 LABELS = {"BD": "base displacement (m)", "FD": "top floor displacement rel. base (m)",
           "FA": "top floor absolute acceleration (m/s$^2$)"}
 SHADE = "#f4b6b6"
 
 
-def write_pdf(result: Reproduction, path) -> None:
-    import matplotlib
-    matplotlib.use("Agg")
-    from matplotlib.backends.backend_pdf import PdfPages
-    with PdfPages(path) as pdf:
-        for page in _pages(result):
-            pdf.savefig(page)
-            _close(page)
+def write_pdf(result: Reproduction, path, picture: Path | None = None) -> None:
+    pdf.write_pages(path, _pages(result, picture))
 
 
-def _close(figure) -> None:
-    import matplotlib.pyplot as plt
-    plt.close(figure)
-
-
-def _pages(result: Reproduction):
+def _pages(result: Reproduction, picture: Path | None = None):
     yield _title_page(result)
     for table in (1, *TABLE_MU_D):
         yield _table_page(result.tables, table)
@@ -335,23 +330,11 @@ def _pages(result: Reproduction):
     for figure, quantity in zip((6, 7, 8), QUANTITIES):
         yield _history_page(result.histories[result.histories["quantity"] == quantity], figure,
                             quantity)
+    if picture is not None:
+        yield _picture_page(picture)
     off = disagreements(result.tables)
     for start in range(0, max(len(off), 1), 12):
         yield _disagreement_page(off.iloc[start:start + 12], len(off))
-
-
-def _figure(title: str, rows: int = 1, cols: int = 1, **kw):
-    import matplotlib.pyplot as plt
-    fig, axes = plt.subplots(rows, cols, figsize=PAGE, squeeze=False, **kw)
-    fig.suptitle(title, fontsize=12)
-    return fig, axes
-
-
-def _text_page(title: str, lines: list[str]):
-    fig, axes = _figure(title)
-    axes[0, 0].axis("off")
-    fig.text(0.06, 0.88, "\n".join(lines), va="top", ha="left", fontsize=9.5, family="monospace")
-    return fig
 
 
 def _title_page(result: Reproduction):
@@ -382,7 +365,7 @@ def _title_page(result: Reproduction):
         f"Tables: each cell computed (published); shaded where they differ by more than "
         f"{MARK_PCT:g} %.",
         f"The last page lists every cell more than {LIST_PCT:g} % from the paper."]
-    return _text_page("stickslip paper", lines)
+    return pdf.text_page("stickslip paper", lines)
 
 
 def _periods(result: Reproduction) -> np.ndarray:
@@ -404,7 +387,7 @@ def _draw_table(ax, grid: Grid):
 
 
 def _table_page(tables: pd.DataFrame, table: int):
-    fig, axes = _figure(TITLES[table] + ": computed (published)")
+    fig, axes = pdf.figure(TITLES[table] + ": computed (published)")
     _draw_table(axes[0, 0], grid(tables, table))
     if table != 1:
         axes[0, 0].set_title("columns: mu_s/mu_d: quantity (FM3's v_s: 0.08, 0.0423, 0.0423 "
@@ -413,7 +396,7 @@ def _table_page(tables: pd.DataFrame, table: int):
 
 
 def _spectra_page(s: pd.DataFrame, figure: int, ratio: float):
-    fig, axes = _figure(f"Figure {figure}. SDOF peaks, El Centro, xi = 5 %, mu_d = "
+    fig, axes = pdf.figure(f"Figure {figure}. SDOF peaks, El Centro, xi = 5 %, mu_d = "
                         f"{SPECTRA['mu_d']:g}, mu_s/mu_d = {ratio:g}", 2, 3, sharex=True)
     for col, IF in enumerate(IFS):
         for row, quantity in enumerate(("BD", "FA")):
@@ -430,7 +413,7 @@ def _spectra_page(s: pd.DataFrame, figure: int, ratio: float):
 
 
 def _history_page(h: pd.DataFrame, figure: int, quantity: str):
-    fig, axes = _figure(f"Figure {figure}. MDOF {LABELS[quantity]}, El Centro, xi = 5 %, "
+    fig, axes = pdf.figure(f"Figure {figure}. MDOF {LABELS[quantity]}, El Centro, xi = 5 %, "
                         f"mu_d = {HISTORY['mu_d']:g}, mu_s/mu_d = {HISTORY['mu_ratio']:g}, "
                         f"v_s = {V_S[HISTORY['mu_ratio']]:g} m/s", 3, 1, sharex=True)
     for row, IF in enumerate(IFS):
@@ -445,6 +428,15 @@ def _history_page(h: pd.DataFrame, figure: int, quantity: str):
     return fig
 
 
+def _picture_page(picture: Path):
+    import matplotlib.image
+    fig, axes = pdf.figure("Figures 6-8 runs in the Rerun viewer (stickslip paper --rerun "
+                           "--screenshot): IF 0.5, FM1, FM2 and FM3 side by side")
+    axes[0, 0].imshow(matplotlib.image.imread(picture))
+    axes[0, 0].axis("off")
+    return fig
+
+
 def _disagreement_page(off: pd.DataFrame, total: int):
     import textwrap
     lines = [f"{total} cells differ from the paper by more than {LIST_PCT:g} %.", ""]
@@ -454,4 +446,4 @@ def _disagreement_page(off: pd.DataFrame, total: int):
                      f"{c.quantity}: computed {c.computed:.4g}, published {c.published:.4g} "
                      f"({c.diff_pct:+.1f} %)")
         lines += textwrap.wrap(c.why, 120, initial_indent="    ", subsequent_indent="    ")
-    return _text_page("Where the reproduction disagrees with the paper", lines)
+    return pdf.text_page("Where the reproduction disagrees with the paper", lines)

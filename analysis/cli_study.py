@@ -1,0 +1,98 @@
+"""`stickslip study CONFIG.toml --out DIR` and `stickslip study report DIR`."""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from . import study_report
+from .errors import InputError
+from .study import load_study
+from .study_run import DEFAULT_CHUNK, Progress, StudyRun, load_results, run_study
+
+
+def add_parser(commands, count) -> None:
+    p = commands.add_parser(
+        "study", help="Monte Carlo study from a TOML file (or `study report DIR`)",
+        description="Run every simulation of a study file (a building, records, intensity "
+        "levels, friction models and parameter distributions, limit states) in chunks on the "
+        "engine, then write results.parquet, the aggregate CSVs and report.pdf to --out. "
+        "`stickslip study report DIR` rebuilds the aggregates and the report from a finished "
+        "run without simulating.")
+    p.add_argument("target", nargs="+", metavar="CONFIG.toml | report DIR")
+    p.add_argument("--out", metavar="DIR", help="output folder (required with a study file)")
+    p.add_argument("--chunk-size", type=count(1), default=DEFAULT_CHUNK, metavar="N",
+                   help="simulations per engine launch and per file on disk "
+                        "(default %(default)s)")
+    p.add_argument("--resume", action="store_true",
+                   help="continue a stopped run in --out, skipping the chunks on disk")
+    p.set_defaults(command=_study)
+
+
+def _study(args) -> None:
+    if args.target[0] == "report" and len(args.target) == 2:
+        _report(Path(args.target[1]))
+        return
+    if len(args.target) != 1:
+        raise InputError(f"expected CONFIG.toml or report DIR, got {' '.join(args.target)!r}",
+                         source="study")
+    if args.out is None:
+        raise InputError("say where the study goes: --out DIR", source="--out")
+    study = load_study(args.target[0])
+    bar = ProgressBar()
+    try:
+        run = run_study(study, args.out, chunk_size=args.chunk_size, resume=args.resume,
+                        progress=bar)
+    except KeyboardInterrupt:
+        bar.close()
+        print(f"interrupted: {bar.done} of {bar.total} simulations are on disk in {args.out}; "
+              "continue with --resume", file=sys.stderr)
+        raise SystemExit(130) from None
+    bar.close()
+    print(_rates(run))
+    _report(Path(args.out))
+
+
+def _report(out: Path) -> None:
+    study, manifest, results = load_results(out)
+    paths = study_report.write(study, manifest, results, out)
+    for line in study_report.headline(study, results):
+        print(line)
+    print(f"{len(paths)} files -> {out}")
+
+
+def _rates(run: StudyRun) -> str:
+    if not run.computed:
+        return f"all {len(run.results)} simulations were on disk"
+    whole = run.computed / run.seconds
+    engine = run.computed / run.engine_seconds
+    resumed = f" ({run.resumed} were on disk)" if run.resumed else ""
+    return (f"{run.computed} simulations in {run.seconds:.1f} s{resumed}: {whole:,.0f} sims/s "
+            f"for the whole study, {engine:,.0f} sims/s in the engine launches alone "
+            f"(orchestration {100 * (1 - whole / engine):.0f} %)")
+
+
+class ProgressBar:
+    """Simulations done, rate and time left, on one line of stderr."""
+
+    def __init__(self, width: int = 30):
+        self.width, self.done, self.total, self._shown = width, 0, 0, False
+
+    def __call__(self, p: Progress) -> None:
+        self.done, self.total, self._shown = p.done, p.total, True
+        filled = self.width * p.done // p.total
+        rate = p.computed / p.seconds if p.seconds > 0 else 0.0
+        left = (p.total - p.done) / rate if rate else float("nan")
+        print(f"\rsimulations [{'#' * filled}{'.' * (self.width - filled)}] {p.done}/{p.total}"
+              f"  {rate:,.0f}/s  {_clock(left)} left ", end="", file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        if self._shown:
+            print(file=sys.stderr)
+
+
+def _clock(seconds: float) -> str:
+    if seconds != seconds:  # nan
+        return "--:--"
+    m, s = divmod(int(round(seconds)), 60)
+    return f"{m}:{s:02d}"
+

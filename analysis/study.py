@@ -1,0 +1,304 @@
+"""Studies: a TOML file -> a validated Study -> the plan (one row per simulation).
+
+The plan is the paired design of the study: every (record, intensity level, friction sample)
+runs under every model, so FM2/FM1 and FM3/FM1 compare like with like. All friction samples
+are drawn here, up front, from the seed: whatever runs the plan (in chunks, resumed) gets the
+same rows.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from . import intensity as im
+from .buildings import Building, load_building
+from .errors import InputError
+from .records import Record, find_record, read_record
+from .sampling import Distribution, sample
+from .stochastic import RezaeianDK, generate
+from .suites import fema_p695
+from .toml_table import Table, load_toml, non_negative, one_of, positive
+
+MODELS = ("FM1", "FM2", "FM3")
+BASELINE = "FM1"
+MEASURES = {"scale": "", "pga": "g", "pgv": "m/s", "sa": "g"}  # measure -> unit of its levels
+SAMPLINGS = ("monte-carlo", "latin-hypercube")
+# friction parameter -> the paper's value, used when the study leaves it out
+PARAMETERS = {"mu_d": None, "mu_ratio": 2.0, "v_s": 0.0423, "delta": 1.0}
+SUITES = {"fema-p695-far-field": "far-field", "fema-p695-near-field": "near-field",
+          "fema-p695-near-field-pulse": "near-field-pulse",
+          "fema-p695-near-field-no-pulse": "near-field-no-pulse"}
+RECORD_SUFFIXES = {".at2", ".dat", ".txt", ".csv", ".v2", ".v2c", ".smc", ".acc", ".ew", ".ns",
+                   ".ud", ".ew2", ".ns2", ".ud2"}
+PEAKS = ("base_disp_max", "top_disp_max", "top_acc_max", "drift_max", "base_disp_residual",
+         "slip_time")
+DRIFT_RATIO = "drift_ratio_max"  # drift_max / storey_height, when the building gives one
+
+
+@dataclass(frozen=True)
+class StochasticRecords:
+    count: int
+    seed: int
+    model: RezaeianDK
+
+
+@dataclass(frozen=True)
+class RecordSet:
+    suites: tuple[str, ...] = ()
+    files: tuple[str, ...] = ()            # files or folders, relative to the study file
+    stochastic: StochasticRecords | None = None
+    duration: float | None = None          # s from each record's start; None: whole records
+
+
+@dataclass(frozen=True)
+class Intensity:
+    measure: str                           # a key of MEASURES
+    levels: tuple[float, ...]
+    period: float | None = None            # s, for sa
+
+
+@dataclass(frozen=True)
+class Friction:
+    models: tuple[str, ...]                # FM1 first: the baseline of every ratio
+    distributions: dict[str, Distribution]  # mu_d, mu_ratio (= mu_s/mu_d), v_s, delta
+    sampling: str
+    samples: int                           # per record and level
+    seed: int
+
+
+@dataclass(frozen=True)
+class LimitState:
+    name: str
+    quantity: str                          # a results column
+    median: float                          # capacity, in the quantity's units
+    beta: float = 0.0                      # lognormal dispersion of the capacity; 0: fixed
+
+
+@dataclass(frozen=True)
+class Study:
+    name: str
+    source: str                            # the study file
+    building: str                          # a spec for load_building
+    storey_height: float | None
+    records: RecordSet
+    intensity: Intensity
+    friction: Friction
+    limit_states: tuple[LimitState, ...]
+    fingerprint: str = field(default="", compare=False)  # of the file's content
+
+    @property
+    def quantities(self) -> tuple[str, ...]:
+        return PEAKS + ((DRIFT_RATIO,) if self.storey_height else ())
+
+
+# --- reading the file ------------------------------------------------------------------------
+
+TOP_KEYS = ("name", "building", "records", "intensity", "friction", "limit_state")
+
+
+def load_study(path) -> Study:
+    """Read and validate a study file; every problem is an InputError naming key and value."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError("study file does not exist", source=str(path))
+    return parse_study(path.read_text(), path)
+
+
+def parse_study(text: str, path: Path) -> Study:
+    """A study from its TOML text; path names it in errors and anchors its relative files."""
+    top = Table(load_toml(text, path), str(path), TOP_KEYS)
+    name = top.get("name", str, path.stem)
+    here = path.parent
+    building, height = _building(top.table("building", ("preset", "T", "file", "storey_height")),
+                                 here)
+    records = _records(top.table("records", ("suites", "files", "stochastic", "duration")))
+    intensity = _intensity(top.table("intensity", ("measure", "levels", "period")))
+    friction = _friction(top.table("friction", ("models", "sampling", "samples", "seed",
+                                                *PARAMETERS)))
+    states = top.get("limit_state", list, [])
+    top.done()
+    study = Study(name, str(path), building, height, records, intensity, friction, ())
+    limit_states = tuple(_limit_state(Table(s, f"{path}: [[limit_state]] {i + 1}",
+                                            ("name", "quantity", "capacity")), study)
+                         for i, s in enumerate(states))
+    digest = hashlib.sha256(text.encode()).hexdigest()[:16]
+    return Study(name, str(path), building, height, records, intensity, friction, limit_states,
+                 digest)
+
+
+def _building(t: Table, here: Path) -> tuple[str, float | None]:
+    preset = t.get("preset", str, None)
+    file = t.get("file", str, None)
+    period = t.get("T", float, None, positive)
+    height = t.get("storey_height", float, None, positive)
+    t.done()
+    if (preset is None) == (file is None):
+        raise InputError("give either preset (paper-4story, paper-sdof with T) or file "
+                         "(a building TOML)", source=t.source)
+    if file is not None:
+        spec = str(here / file)
+    elif preset == "paper-sdof":
+        if period is None:
+            raise InputError("preset = 'paper-sdof' needs T, the fixed-base period in s",
+                             source=t.source)
+        spec = f"paper-sdof:T={period:g}"
+    else:
+        spec = preset
+    try:
+        load_building(spec)
+    except InputError as exc:
+        raise InputError(f"{'file' if file else 'preset'} = {(file or preset)!r}: "
+                         f"{str(exc).split(': ', 1)[-1]}", source=t.source) from None
+    return spec, height
+
+
+def _records(t: Table) -> RecordSet:
+    suites = tuple(t.get("suites", list, []))
+    for i, s in enumerate(suites):
+        if s not in SUITES:
+            raise InputError(f"suites[{i}] = {s!r} is not a built-in suite; known: "
+                             f"{', '.join(SUITES)}", source=t.source)
+    files = tuple(t.get("files", list, []))
+    for i, f in enumerate(files):
+        if not isinstance(f, str):
+            raise InputError(f"files[{i}] = {f!r} must be a path (a string)", source=t.source)
+    stochastic = None
+    if "stochastic" in t.data:
+        st = t.table("stochastic", ("count", "seed", *RezaeianDK.__dataclass_fields__))
+        count = st.get("count", int, check=positive)
+        seed = st.get("seed", int, 0, non_negative)
+        params = {k: st.get(k, float) for k in RezaeianDK.__dataclass_fields__ if k in st.data}
+        st.done()
+        try:
+            model = RezaeianDK(**params)
+        except InputError as exc:
+            raise InputError(str(exc).split(": ", 1)[-1], source=st.source) from None
+        stochastic = StochasticRecords(count, seed, model)
+    duration = t.get("duration", float, None, positive)
+    t.done()
+    if not (suites or files or stochastic):
+        raise InputError("no records: give suites, files or a [records.stochastic] table",
+                         source=t.source)
+    return RecordSet(suites, files, stochastic, duration)
+
+
+def _intensity(t: Table) -> Intensity:
+    measure = t.get("measure", str, check=one_of(*MEASURES))
+    levels = t.numbers("levels", positive)
+    period = t.get("period", float, None, positive)
+    t.done()
+    if measure == "sa" and period is None:
+        raise InputError("measure = 'sa' needs period, the oscillator period in s",
+                         source=t.source)
+    if measure != "sa" and period is not None:
+        raise InputError(f"period = {period!r} is only for measure = 'sa'", source=t.source)
+    if len(set(levels)) != len(levels):
+        raise t.error("levels", "lists a level twice")
+    return Intensity(measure, tuple(sorted(levels)), period)
+
+
+def _friction(t: Table) -> Friction:
+    models = t.get("models", list, list(MODELS))
+    for i, m in enumerate(models):
+        if m not in MODELS:
+            raise InputError(f"models[{i}] = {m!r} is not a friction model; use "
+                             f"{', '.join(MODELS)}", source=t.source)
+    models = (BASELINE,) + tuple(m for m in dict.fromkeys(models) if m != BASELINE)
+    sampling = t.get("sampling", str, "latin-hypercube", one_of(*SAMPLINGS))
+    samples = t.get("samples", int, check=positive)
+    seed = t.get("seed", int, 0, non_negative)
+    distributions = {}
+    for key, default in PARAMETERS.items():
+        raw = t.get(key, object, default)
+        if raw is None:
+            raise InputError(f"missing key {key!r}", source=t.source)
+        distributions[key] = Distribution.from_table(raw, f"{t.source.rstrip(']')}.{key}]")
+    t.done()
+    return Friction(models, distributions, sampling, samples, seed)
+
+
+def _limit_state(t: Table, study: Study) -> LimitState:
+    """capacity: a number, or {median, beta} for a lognormal capacity."""
+    name = t.get("name", str)
+    quantity = t.get("quantity", str, check=one_of(*study.quantities))
+    if isinstance(t.data.get("capacity"), dict):
+        c = t.table("capacity", ("median", "beta"))
+        median, beta = c.get("median", float, check=positive), c.get("beta", float, 0.0,
+                                                                      non_negative)
+        c.done()
+    else:
+        median, beta = t.get("capacity", float, check=positive), 0.0
+    t.done()
+    return LimitState(name, quantity, median, beta)
+
+
+# --- the plan --------------------------------------------------------------------------------
+
+PLAN_COLUMNS = ("sim", "record", "record_name", "level", "scale", "sample", "model",
+                "mu_d", "mu_ratio", "mu_s", "v_s", "delta")
+
+
+def load_records(study: Study) -> list[Record]:
+    """The study's records, trimmed, in a fixed order: suites, files, stochastic."""
+    rs = study.records
+    records = [r for s in rs.suites for r in fema_p695(SUITES[s])]
+    here = Path(study.source).parent
+    for f in rs.files:
+        records += [read_record(p) for p in _record_files(here, f)]
+    if rs.stochastic:
+        records += generate(rs.stochastic.model, rs.stochastic.count, rs.stochastic.seed)
+    names = [r.name for r in records]
+    if len(set(names)) != len(names):
+        twice = next(n for n in names if names.count(n) > 1)
+        raise InputError(f"record {twice!r} is listed twice", source=f"{study.source}: [records]")
+    if rs.duration is not None:
+        records = [r.trimmed(rs.duration) for r in records]
+    return records
+
+
+def _record_files(here: Path, spec: str) -> list[Path]:
+    path = here / spec
+    if path.is_dir():
+        files = sorted(p for p in path.iterdir() if p.suffix.lower() in RECORD_SUFFIXES)
+        if not files:
+            raise InputError(f"files: folder {spec!r} holds no record files", source=str(path))
+        return files
+    return [path if path.is_file() else find_record(spec)]
+
+
+def plan(study: Study, records: list[Record]) -> pd.DataFrame:
+    """One row per simulation, ordered record, level, sample, model (the models of one
+    sample side by side)."""
+    f = study.friction
+    levels = study.intensity.levels
+    n_r, n_l, n_s, n_m = len(records), len(levels), f.samples, len(f.models)
+    draws = sample(f.distributions, n_r * n_l * n_s, f.sampling, f.seed)
+    scale = np.array([[im.scale_factor(study.intensity.measure, r, level, study.intensity.period)
+                       for level in levels] for r in records])
+    r, l, s, m = (a.ravel() for a in np.indices((n_r, n_l, n_s, n_m)))
+    draw = (r * n_l + l) * n_s + s
+    table = pd.DataFrame({
+        "sim": np.arange(len(r)), "record": r, "record_name": np.array([x.name for x in records])[r],
+        "level": np.asarray(levels)[l], "scale": scale[r, l], "sample": s,
+        "model": np.asarray(f.models)[m]})
+    for key in PARAMETERS:
+        table[key] = draws[key].to_numpy()[draw]
+    table["mu_s"] = np.where(table["model"] == BASELINE, table["mu_d"],
+                             table["mu_d"] * table["mu_ratio"])
+    return table[list(PLAN_COLUMNS)]
+
+
+def describe(study: Study) -> dict:
+    """The study as plain data, for the report and the run's manifest."""
+    d = asdict(study)
+    d["friction"]["distributions"] = {k: str(v) for k, v in study.friction.distributions.items()}
+    return json.loads(json.dumps(d, default=str))
+
+
+def building_of(study: Study) -> Building:
+    return load_building(study.building)

@@ -1,0 +1,308 @@
+"""A study's aggregates (CSV) and report (PDF), from its results alone."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from . import aggregate, pdf
+from . import fragility as fr
+from .pdf import COLOURS
+from .runs import write_atomically, write_csv
+from .study import BASELINE, DRIFT_RATIO, MEASURES, Study
+
+FILES = ("summary", "ratios", "fragility", "sensitivity")
+LABELS = {"base_disp_max": "peak base displacement (m)",
+          "top_disp_max": "peak top floor displacement rel. base (m)",
+          "top_acc_max": "peak top floor absolute acceleration (m/s$^2$)",
+          "drift_max": "peak storey drift (m)", DRIFT_RATIO: "peak storey drift ratio",
+          "base_disp_residual": "residual base displacement (m)", "slip_time": "slip time (s)"}
+N_BOOT = 200
+
+
+@dataclass(frozen=True)
+class Aggregates:
+    summary: pd.DataFrame
+    ratios: pd.DataFrame
+    fragility: pd.DataFrame
+    sensitivity: pd.DataFrame
+    stripes: pd.DataFrame      # empirical exceedance fractions per model, limit state, level
+    pairs: pd.DataFrame        # the paired ratios themselves, one row per pair and model
+
+
+def aggregates(study: Study, results: pd.DataFrame) -> Aggregates:
+    q = study.quantities
+    ex = aggregate.exceedances(results, study) if study.limit_states else None
+    group = ["limit_state", "model"]
+    fragility = (fr.fit_table(ex, "level", "exceed", group, n_boot=N_BOOT,
+                              seed=study.friction.seed) if ex is not None else pd.DataFrame())
+    stripes = fr.stripe_counts(ex, "level", "exceed", group) if ex is not None else pd.DataFrame()
+    if len(fragility):
+        fragility.insert(2, "measure", _im_label(study))
+    return Aggregates(aggregate.summary(results, q), aggregate.ratios(results, q), fragility,
+                      aggregate.sensitivity(results, study), stripes,
+                      aggregate.paired_ratios(results, q))
+
+
+def write(study: Study, manifest: dict, results: pd.DataFrame, out) -> list[Path]:
+    out = Path(out)
+    agg = aggregates(study, results)
+    paths = []
+    for name in FILES:
+        paths.append(out / f"{name}.csv")
+        write_csv(getattr(agg, name), paths[-1])
+    paths.append(out / "report.pdf")
+    write_atomically(paths[-1], lambda tmp: pdf.write_pages(tmp, _pages(study, manifest,
+                                                                         results, agg)))
+    return paths
+
+
+def headline(study: Study, results: pd.DataFrame) -> list[str]:
+    """What the terminal shows at the end: the paired ratios at the highest level and the
+    fragility medians."""
+    agg = aggregates(study, results)
+    top = max(study.intensity.levels)
+    lines = [f"median paired ratio to {BASELINE} at the highest level ({_level(study, top)}):"]
+    r = agg.ratios[agg.ratios["level"] == top]
+    for model, rows in r.groupby("model"):
+        cells = [f"{q} {row['median']:.3f}" for q, row in rows.set_index("quantity").iterrows()
+                 if q in ("base_disp_max", "top_acc_max", "drift_max")]
+        lines.append(f"  {model}/{BASELINE}: " + ", ".join(cells))
+    for name, rows in (agg.fragility.groupby("limit_state", sort=False)
+                       if len(agg.fragility) else []):
+        cells = [f"{row['model']} {_fmt(row['theta'])} (beta {_fmt(row['beta'])})"
+                 for _, row in rows.iterrows()]
+        lines.append(f"fragility median, {name}: " + ", ".join(cells))
+    return lines
+
+
+def _fmt(x: float) -> str:
+    return "n/a" if not np.isfinite(x) else f"{x:.3g}"
+
+
+def _im_label(study: Study) -> str:
+    i = study.intensity
+    unit = MEASURES[i.measure]
+    name = f"Sa(T={i.period:g} s)" if i.measure == "sa" else i.measure.upper() if \
+        i.measure != "scale" else "scale factor"
+    return f"{name} ({unit})" if unit else name
+
+
+def _level(study: Study, level: float) -> str:
+    unit = MEASURES[study.intensity.measure]
+    return f"{study.intensity.measure} {level:g}{' ' + unit if unit else ''}"
+
+
+# --- pages -----------------------------------------------------------------------------------
+
+def _pages(study: Study, manifest: dict, results: pd.DataFrame, agg: Aggregates):
+    yield _title_page(study, manifest, results)
+    for start in range(0, len(study.limit_states), 4):
+        yield _fragility_page(study, agg, study.limit_states[start:start + 4])
+    yield _ratio_page(study, agg)
+    yield _scatter_page(study, results)
+    yield _sensitivity_page(study, agg)
+    yield from _table_pages(study, agg)
+
+
+def _title_page(study: Study, manifest: dict, results: pd.DataFrame):
+    rs, f, i = study.records, study.friction, study.intensity
+    records = results.drop_duplicates("record")
+    sources = [*(f"suite {s}" for s in rs.suites), *(f"files {p}" for p in rs.files)]
+    if rs.stochastic:
+        sources.append(f"{rs.stochastic.count} stochastic (Rezaeian & Der Kiureghian), seed "
+                       f"{rs.stochastic.seed}: {rs.stochastic.model}")
+    lines = [f"study         {study.name}  ({study.source})",
+             f"building      {study.building}"
+             + (f", storey height {study.storey_height:g} m" if study.storey_height else ""),
+             f"records       {len(records)}: " + "; ".join(sources),
+             f"              {'whole records' if rs.duration is None else f'first {rs.duration:g} s'}",
+             f"intensity     {_im_label(study)} at {', '.join(f'{x:g}' for x in i.levels)}",
+             f"models        {', '.join(f.models)} (ratios against {BASELINE}, paired: same "
+             "record, level and friction sample)",
+             f"friction      {f.samples} samples per record and level, {f.sampling}, seed {f.seed}"]
+    lines += [f"  {k:<10}  {v}" for k, v in f.distributions.items()]
+    lines += ["limit states"] + [
+        f"  {ls.name}: {ls.quantity} > {ls.median:g}"
+        + (f" (lognormal capacity, beta {ls.beta:g})" if ls.beta else "")
+        for ls in study.limit_states]
+    seconds = manifest.get("seconds")
+    lines += ["", f"simulations   {len(results):,}"
+              + (f" in {seconds:.1f} s (engine launches {manifest['engine_seconds']:.1f} s)"
+                 if seconds else ""),
+              "engine        event-accurate stick/slip, f64, segments of at most 0.01 s, "
+              "peaks on the grid and at every event"]
+    anomalies = int(results["anomalies"].gt(0).sum())
+    if anomalies:
+        lines.append(f"warning       {anomalies} simulations hit the engine's events-per-"
+                     "segment limit; their peaks are suspect")
+    return pdf.text_page(f"stickslip study: {study.name}", lines)
+
+
+def _fragility_page(study: Study, agg: Aggregates, states):
+    cols = min(len(states), 2)
+    rows = (len(states) + 1) // 2
+    fig, axes = pdf.figure("Fragility: lognormal MLE (Baker 2015). Points: fraction exceeding "
+                           "per stripe (90 % Wilson). Band: 90 % bootstrap over records",
+                           rows, cols)
+    levels = np.asarray(study.intensity.levels)
+    grid = np.linspace(levels.min() * 0.5, levels.max() * 1.2, 200)
+    for ax, ls in zip(axes.flat, states):
+        for _, fit in agg.fragility[agg.fragility["limit_state"] == ls.name].iterrows():
+            c = COLOURS[fit["model"]]
+            s = agg.stripes[(agg.stripes["limit_state"] == ls.name)
+                            & (agg.stripes["model"] == fit["model"])]
+            ax.errorbar(s["level"], s["fraction"],
+                        yerr=np.clip([s["fraction"] - s["fraction_lo"],
+                                      s["fraction_hi"] - s["fraction"]], 0, None),
+                        fmt="o", color=c, ms=4, capsize=2, lw=0.8)
+            if np.isfinite(fit["theta"]):
+                ax.plot(grid, fr.curve(fit["theta"], fit["beta"], grid), color=c,
+                        label=f"{fit['model']}: median {fit['theta']:.3g}, beta "
+                              f"{fit['beta']:.2f}")
+                if np.isfinite(fit["theta_p05"]):
+                    ax.fill_between(grid, fr.curve(fit["theta_p95"], fit["beta"], grid),
+                                    fr.curve(fit["theta_p05"], fit["beta"], grid), color=c,
+                                    alpha=0.15, lw=0)
+            else:
+                ax.plot([], [], color=c, label=f"{fit['model']}: no fit ({fit['note']})")
+        ax.set(title=f"{ls.name}: {ls.quantity} > {ls.median:g}", xlabel=_im_label(study),
+               ylabel="P(exceed)", ylim=(-0.02, 1.02))
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8, loc="upper left")
+    for ax in list(axes.flat)[len(states):]:
+        ax.axis("off")
+    fig.tight_layout(rect=(0, 0, 1, 0.95))
+    return fig
+
+
+def _shown(study: Study) -> list[str]:
+    """The peaks the plots show."""
+    drift = DRIFT_RATIO if study.storey_height else "drift_max"
+    return ["base_disp_max", "top_acc_max", drift]
+
+
+def _ratio_page(study: Study, agg: Aggregates):
+    shown = _shown(study)
+    models = [m for m in study.friction.models if m != BASELINE]
+    fig, axes = pdf.figure(f"Paired ratios to {BASELINE} (same record, level and friction "
+                           "sample): distribution per level", 1, len(shown))
+    levels = list(study.intensity.levels)
+    width = 0.8 / max(len(models), 1)
+    for ax, q in zip(axes.flat, shown):
+        for k, model in enumerate(models):
+            rows = agg.pairs[agg.pairs["model"] == model]
+            data = [_finite(rows.loc[rows["level"] == x, q]) for x in levels]
+            pos = np.arange(len(levels)) + (k - (len(models) - 1) / 2) * width
+            box = ax.boxplot(data, positions=pos, widths=width * 0.9, whis=(5, 95),
+                             showfliers=False, patch_artist=True)
+            for patch in box["boxes"]:
+                patch.set(facecolor=COLOURS[model], alpha=0.5)
+            ax.plot([], [], color=COLOURS[model], lw=6, alpha=0.5, label=f"{model}/{BASELINE}")
+        ax.axhline(1.0, color="k", lw=0.8)
+        ax.set_xticks(range(len(levels)), [f"{x:g}" for x in levels], fontsize=8)
+        ax.set(title=LABELS[q], xlabel=_im_label(study), ylabel="ratio (box 25-75 %, "
+               "whiskers 5-95 %)")
+        ax.grid(alpha=0.3, axis="y")
+        ax.legend(fontsize=8)
+    fig.tight_layout(rect=(0, 0, 1, 0.95))
+    return fig
+
+
+def _finite(values: pd.Series) -> np.ndarray:
+    x = values.to_numpy(dtype=float)
+    return x[np.isfinite(x)]
+
+
+def _scatter_page(study: Study, results: pd.DataFrame):
+    shown = _shown(study)[:2]
+    models = list(study.friction.models)
+    fig, axes = pdf.figure("Intensity-response: every simulation (points) and the median per "
+                           "level (line)", len(shown), len(models), sharey="row", sharex=True)
+    rng = np.random.default_rng(0)  # jitter within a stripe, for legibility only
+    levels = np.asarray(study.intensity.levels)
+    spread = 0.15 * np.min(np.diff(levels)) if len(levels) > 1 else 0.05 * levels[0]
+    for row, q in enumerate(shown):
+        for col, model in enumerate(models):
+            ax = axes[row, col]
+            rows = results[results["model"] == model]
+            ax.scatter(rows["level"] + rng.uniform(-spread, spread, len(rows)), rows[q], s=1,
+                       alpha=0.2, color=COLOURS[model], rasterized=True)
+            median = rows.groupby("level")[q].median()
+            ax.plot(median.index, median.to_numpy(), color="k", lw=1.2, marker="o", ms=3)
+            ax.set(title=f"{model}: {LABELS[q]}" if row == 0 else LABELS[q])
+            ax.grid(alpha=0.3)
+            if row == len(shown) - 1:
+                ax.set_xlabel(_im_label(study))
+    fig.tight_layout(rect=(0, 0, 1, 0.95))
+    return fig
+
+
+def _sensitivity_page(study: Study, agg: Aggregates):
+    shown = _shown(study)
+    top = max(study.intensity.levels)
+    s = agg.sensitivity[agg.sensitivity["level"] == top]
+    params = list(dict.fromkeys(s["parameter"]))
+    models = list(study.friction.models)
+    fig, axes = pdf.figure(f"Sensitivity at the highest level ({_level(study, top)}): "
+                           "Spearman rank correlation of each peak with each sampled parameter",
+                           1, len(shown), sharey=True)
+    width = 0.8 / len(models)
+    for ax, q in zip(axes.flat, shown):
+        for k, model in enumerate(models):
+            rows = s[(s["model"] == model) & (s["quantity"] == q)].set_index("parameter")
+            ax.bar(np.arange(len(params)) + (k - (len(models) - 1) / 2) * width,
+                   rows.reindex(params)["rho"].to_numpy(), width, color=COLOURS[model],
+                   label=model)
+        ax.axhline(0, color="k", lw=0.8)
+        ax.set_xticks(range(len(params)), params)
+        ax.set(title=LABELS[q], ylim=(-1, 1), ylabel="rho")
+        ax.grid(alpha=0.3, axis="y")
+        ax.legend(fontsize=8)
+    if not params:
+        axes[0, 0].text(0.5, 0.5, "no sampled parameter (all fixed)", ha="center",
+                        transform=axes[0, 0].transAxes)
+    fig.tight_layout(rect=(0, 0, 1, 0.95))
+    return fig
+
+
+def _table_pages(study: Study, agg: Aggregates):
+    shown = _shown(study)
+    models = list(study.friction.models)
+    lines = []
+    for q in shown:
+        s = agg.summary[agg.summary["quantity"] == q]
+        lines += [f"{LABELS[q].replace('$^2$', '^2')}: median (dispersion) per model", "  "
+                  + f"{'level':>8}" + "".join(f"{m:>20}" for m in models)]
+        for level, rows in s.groupby("level"):
+            cells = rows.set_index("model").reindex(models)
+            lines.append("  " + f"{level:>8g}" + "".join(
+                f"{r['median']:>12.4g} ({r['dispersion']:.2f})" for _, r in cells.iterrows()))
+        lines.append("")
+    yield pdf.text_page("Summary: peak responses", lines)
+    lines = []
+    ratio_models = [m for m in models if m != BASELINE]
+    for q in shown:
+        r = agg.ratios[agg.ratios["quantity"] == q]
+        lines += [f"{LABELS[q].replace('$^2$', '^2')}: paired ratio median [16-84 %], share > 1",
+                  "  " + f"{'level':>8}" + "".join(f"{m + '/' + BASELINE:>30}"
+                                                   for m in ratio_models)]
+        for level, rows in r.groupby("level"):
+            cells = rows.set_index("model").reindex(ratio_models)
+            lines.append("  " + f"{level:>8g}" + "".join(
+                f"{r['median']:>9.3f} [{r['p16']:.2f}-{r['p84']:.2f}] {r['above_1']:>5.0%}"
+                for _, r in cells.iterrows()))
+        lines.append("")
+    yield pdf.text_page(f"Paired ratios to {BASELINE}", lines)
+    if len(agg.fragility):
+        lines = [f"{'limit state':<28}{'model':<7}{'median':>10}{'90 % CI':>20}{'beta':>7}"
+                 f"{'90 % CI':>16}{'sims':>8}"]
+        for _, f in agg.fragility.iterrows():
+            lines.append(f"{f['limit_state'][:27]:<28}{f['model']:<7}{_fmt(f['theta']):>10}"
+                         f"{'[' + _fmt(f['theta_p05']) + ', ' + _fmt(f['theta_p95']) + ']':>20}"
+                         f"{_fmt(f['beta']):>7}"
+                         f"{'[' + _fmt(f['beta_p05']) + ', ' + _fmt(f['beta_p95']) + ']':>16}"
+                         f"{f['n']:>8}" + (f"  {f['note']}" if f["note"] else ""))
+        yield pdf.text_page(f"Fragility parameters ({_im_label(study)})", lines)
