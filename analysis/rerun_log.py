@@ -260,15 +260,15 @@ def _run_column(run: LoggedRun, scale: float) -> rrb.Vertical:
         rrb.Horizontal(rrb.Tabs(plot("friction (N)", "base/friction"), plot("phase", "phase"),
                                 rrb.TextLogView(name="phase changes", origin=f"{root}/phase/events")),
                        _building_view(run, root, scale), column_shares=[2.0, 1.0]),
-        rrb.Horizontal(loop("friction/weight vs base velocity", "velocity"),
-                       loop("friction/weight vs base displacement", "displacement")),
+        rrb.Horizontal(loop("F/W vs v_b (m/s)", "velocity"),
+                       loop("F/W vs u_b (m)", "displacement")),
         row_shares=[1.0, 1.0, 1.1, 1.2], name=run.id)
 
 
 def _building_view(run: LoggedRun, root: str, scale: float) -> rrb.Spatial2DView:
     """Fixed bounds (in the view's frame, y down) so that the picture does not jump."""
     n, width = run.building.n, 1.0 + SLAB[0] + 0.2   # displacements reach 1 storey height
-    return rrb.Spatial2DView(name=f"building x{scale:g}", origin=f"{root}/building",
+    return rrb.Spatial2DView(name=f"building, x{scale:g}", origin=f"{root}/building",
                              visual_bounds=rrb.VisualBounds2D(x_range=[-width, width],
                                                               y_range=[-n - 0.5, 0.5]))
 
