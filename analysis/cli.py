@@ -1,4 +1,5 @@
-"""The stickslip command: `run` (one simulation, or a cases file), `bench`, `paper` and `study`.
+"""The stickslip command: `run` (one simulation, or a cases file), `bench`, `paper`, `study`
+and `view` (a Rerun recording).
 
 Bad input (InputError, a missing or unwritable file) ends with one line on stderr,
 `stickslip: error: ...`, and exit code 2, never a traceback.
@@ -12,6 +13,7 @@ import json
 import math
 import numbers
 import os
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -24,12 +26,13 @@ import pandas as pd  # noqa: E402
 from kernels.batch import DEFAULT_SEGMENT  # noqa: E402
 from kernels.engine import ensure_taichi  # noqa: E402
 
-from . import cli_study, paper  # noqa: E402
+from . import cli_study, paper, rerun_log  # noqa: E402
 from .errors import InputError  # noqa: E402
 from .records import find_record  # noqa: E402
 from .runs import (  # noqa: E402
     BENCH_BUILDING, BENCH_DURATION, BENCH_RECORD, CASE_COLUMNS, LaunchReport, SimulationParams,
-    SingleRun, benchmark, blame, check_folder, read_cases, run_cases, run_single, write_csv)
+    SingleRun, benchmark, blame, check_folder, parse_cases, read_cases, run_single, simulate,
+    write_csv)
 
 # (column, label, unit) of the single-run table
 PEAK_LINES = (
@@ -79,6 +82,11 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--out", metavar="RESULTS.csv", help="where --cases writes its results")
     run.add_argument("--history", metavar="FILE.csv",
                      help="write the time history of a single run to this CSV file")
+    run.add_argument("--rerun", metavar="FILE.rrd",
+                     help="write a Rerun recording of the run (with --cases: of the cases "
+                          "--rerun-cases names, all by default); open it with stickslip view")
+    run.add_argument("--rerun-cases", type=_rows, metavar="1,3,5",
+                     help="the cases rows (from 1 after the header) that --rerun records")
     run.set_defaults(command=_run)
     bench = commands.add_parser(
         "bench", help="engine throughput and accuracy on the paper's 4-storey building",
@@ -106,7 +114,23 @@ def _parser() -> argparse.ArgumentParser:
                                 "(found through STICKSLIP_RECORDS) or a file path (required)")
     paper_cmd.add_argument("--out", default="reports/paper/", metavar="FOLDER",
                            help="where the report goes (default %(default)s)")
+    paper_cmd.add_argument("--rerun", metavar="FILE.rrd",
+                           help="also write a Rerun recording of the Figure 6-8 runs, the "
+                                "three models side by side, one tab per intensity")
+    paper_cmd.add_argument("--screenshot", action="store_true",
+                           help="with --rerun: render the recording (no display needed) to "
+                                "paper-rerun.png in --out and add it to paper.pdf")
     paper_cmd.set_defaults(command=_paper)
+    view = commands.add_parser(
+        "view", help="open a Rerun recording in the viewer, or render it to a PNG",
+        description="Open an .rrd written with --rerun in the Rerun viewer that ships with "
+        "rerun-sdk (bound to 127.0.0.1, analytics off), or with --screenshot render it "
+        "without a display (software Vulkan) and save a picture.")
+    view.add_argument("rrd", metavar="FILE.rrd")
+    view.add_argument("--screenshot", metavar="OUT.png",
+                      help="render headless at --size and save the picture instead")
+    view.add_argument("--size", default="1280x800", help="window size (default %(default)s)")
+    view.set_defaults(command=_view)
     cli_study.add_parser(commands, _count)
     return parser
 
@@ -147,20 +171,25 @@ def _count(least: int):
 
 def _run(args) -> None:
     params = SimulationParams(**{field: getattr(args, field) for field in CASE_COLUMNS})
+    if args.rerun is not None:
+        check_folder(args.rerun)
     if args.cases is None:
         if args.out is not None:
             raise InputError("--out is for --cases; a single run prints its peaks",
                              source="--out")
-        _run_single(params, args.history)
+        if args.rerun_cases is not None:
+            raise InputError("--rerun-cases is for --cases", source="--rerun-cases")
+        _run_single(params, args.history, args.rerun)
     elif args.out is None:
         raise InputError(f"--cases {args.cases} needs --out RESULTS.csv", source="--out")
     elif args.history is not None:
         raise InputError("--history is for a single run, not --cases", source="--history")
     else:
-        _run_cases(args.cases, args.out, params)
+        _run_cases(args.cases, args.out, params, args.rerun, args.rerun_cases)
 
 
-def _run_single(params: SimulationParams, history_path: str | None) -> None:
+def _run_single(params: SimulationParams, history_path: str | None,
+                rerun_path: str | None = None) -> None:
     if history_path is not None:
         check_folder(history_path)
     run = run_single(params)
@@ -170,6 +199,10 @@ def _run_single(params: SimulationParams, history_path: str | None) -> None:
     if history_path is not None:
         write_csv(pd.DataFrame(run.history), history_path)
         print(f"time history ({len(run.history['time'])} rows) -> {history_path}")
+    if rerun_path is not None:
+        rerun_log.write_recording(rerun_path, [rerun_log.logged_run(
+            run.params.model, run.row, run.building, run.history)])
+        print(f"Rerun recording -> {rerun_path} (open it with: stickslip view {rerun_path})")
 
 
 def _what_ran(run: SingleRun) -> str:
@@ -197,7 +230,8 @@ def _value(x, unit: str) -> str:
     return "n/a (no storeys)" if math.isnan(x) else f"{x:.4g} {unit}"
 
 
-def _run_cases(cases_path: str, out: str, defaults: SimulationParams) -> None:
+def _run_cases(cases_path: str, out: str, defaults: SimulationParams,
+               rerun_path: str | None = None, rerun_rows: list[int] | None = None) -> None:
     check_folder(out)
     start = time.perf_counter()
     launches: list[LaunchReport] = []
@@ -209,13 +243,40 @@ def _run_cases(cases_path: str, out: str, defaults: SimulationParams) -> None:
               f"{_count_of(launch.records, 'record')}, {launch.seconds:.2f} s",
               file=sys.stderr, flush=True)
 
-    table = run_cases(read_cases(cases_path), source=cases_path, defaults=defaults,
-                      progress=report)
+    params, wheres = parse_cases(read_cases(cases_path), source=cases_path, defaults=defaults)
+    recorded = _recorded_rows(rerun_path, rerun_rows, len(params))
+    done = simulate(params, wheres=wheres, history=recorded, progress=report)
+    table = done.table
     write_csv(table, out)
+    if rerun_path is not None:
+        rerun_log.write_recording(rerun_path, [rerun_log.logged_run(
+            f"row{i + 1}-{params[i].model}", table.iloc[i], done.buildings[i], done.histories[i])
+            for i in recorded])
+        print(f"Rerun recording of {_count_of(len(recorded), 'run')} -> {rerun_path}")
     print(f"{_count_of(len(table), 'simulation')}, "
           f"{_count_of(table['building'].nunique(), 'building')}, "
           f"{_count_of(len(launches), 'launch', 'es')}, {time.perf_counter() - start:.1f} s "
           f"-> {out}")
+
+
+def _rows(text: str) -> list[int]:
+    """--rerun-cases 1,3,5: row numbers from 1."""
+    rows = [int(part) for part in text.split(",")]
+    if min(rows) < 1:
+        raise argparse.ArgumentTypeError(f"{text}: rows are numbered from 1")
+    return rows
+_rows.__name__ = "row list"  # argparse names the type in its message
+
+
+def _recorded_rows(rerun_path: str | None, rows: list[int] | None, n: int) -> tuple[int, ...]:
+    """The 0-based cases whose histories --rerun records (all by default)."""
+    if rerun_path is None:
+        if rows is not None:
+            raise InputError("--rerun-cases needs --rerun FILE.rrd", source="--rerun-cases")
+        return ()
+    if rows is not None and max(rows) > n:
+        raise InputError(f"row {max(rows)} is past the last case ({n})", source="--rerun-cases")
+    return tuple(r - 1 for r in rows) if rows is not None else tuple(range(n))
 
 
 def _count_of(n: int, noun: str, plural: str = "s") -> str:
@@ -261,8 +322,15 @@ def _paper(args) -> None:
     with blame("--record", "record"):
         record = str(find_record(args.record))
     Path(args.out).mkdir(parents=True, exist_ok=True)  # before the run, not after
+    if args.rerun is not None:
+        check_folder(args.rerun)
+    if args.screenshot and args.rerun is None:
+        raise InputError("--screenshot pictures the --rerun recording; give --rerun FILE.rrd",
+                         source="--screenshot")
     result = paper.reproduce(record, progress=_progress_bar)
-    paths = paper.write(result, args.out)
+    picture = _paper_recording(record, args.rerun, Path(args.out) / "paper-rerun.png"
+                               if args.screenshot else None)
+    paths = paper.write(result, args.out, picture=picture)
     if not result.record["is_paper"]:
         print(f"note: {result.record['name']} is not the paper's record {paper.PAPER_RECORD}; "
               "the numbers are not expected to match")
@@ -270,6 +338,50 @@ def _paper(args) -> None:
         print(_grid_text(paper.TITLES[table], paper.grid(result.tables, table)))
     print(_agreement(result.tables))
     print(f"{_count_of(len(paths), 'file')} -> {args.out} ({result.seconds:.1f} s)")
+
+
+def _paper_recording(record: str, rrd: str | None, png: Path | None) -> Path | None:
+    """The Figure 6-8 runs as a Rerun recording, and its picture if png is given."""
+    if rrd is None:
+        return None
+    cases = paper.history_cases(record)
+    done = simulate([paper.params(c) for c in cases], history=tuple(range(len(cases))))
+    rerun_log.write_recording(rrd, [rerun_log.logged_run(
+        f"IF{c['IF']:g}-{c['model']}", done.table.iloc[i], done.buildings[i], done.histories[i])
+        for i, c in enumerate(cases)])
+    print(f"Rerun recording of the Figure 6-8 runs -> {rrd}")
+    return None if png is None else _screenshot(rrd, png)
+
+
+def _screenshot(rrd, png, size: str = "1280x800") -> Path:
+    if not rerun_log.LAVAPIPE_ICD.is_file():
+        raise InputError("rendering without a display needs software Vulkan "
+                         f"({rerun_log.LAVAPIPE_ICD} is missing): apt-get install -y "
+                         "mesa-vulkan-drivers libvulkan1", source="--screenshot")
+    check_folder(png)
+    rerun_log.screenshot(rrd, png, size=size)
+    print(f"{rrd} -> {png}")
+    return Path(png)
+
+
+# --- view ------------------------------------------------------------------------------------
+
+def _view(args) -> None:
+    if not Path(args.rrd).is_file():
+        raise InputError("no such recording file", source=args.rrd)
+    if args.screenshot is not None:
+        _screenshot(args.rrd, args.screenshot, args.size)
+        return
+    if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise InputError(
+            "no display here (DISPLAY and WAYLAND_DISPLAY are not set); copy the file to a "
+            "machine with one and open it there with `stickslip view FILE.rrd`, or `rerun "
+            f"FILE.rrd` after `pip install rerun-sdk=={rerun_log.rr.__version__}`; or render "
+            "it here with `stickslip view FILE.rrd --screenshot OUT.png`", source=args.rrd)
+    viewer = subprocess.Popen(rerun_log.viewer_command(args.rrd),
+                              env=rerun_log.viewer_environment())
+    print(f"Rerun viewer (process {viewer.pid}) on {args.rrd}; close its window to end")
+    viewer.wait()
 
 
 def _progress_bar(launch: LaunchReport, width: int = 40) -> None:

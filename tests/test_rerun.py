@@ -60,7 +60,7 @@ def test_several_runs_and_a_study(fm2, tmp_path):
     entities = read_recording(write_recording(tmp_path / "study.rrd", runs,
                                               study=StudyView(scatter, fragility)))
     assert {e.split("/")[2] for e in entities if e.startswith("/runs/")} == set("abcd")
-    points = entities["/study/scatter/top_acc_max/FM1"]["Points2D:positions"][0]
+    points = entities["/study/scatter/top_acc_max/FM1"]["Points2D:positions"].dropna().iloc[0]
     assert np.array_equal(np.stack(points), np.float32([[0.2, 2.0], [0.4, 3.0]]))  # Vec2D: f32
     assert "/study/fragility/BD\\>0.05/FM2" in entities   # '>' escaped in the entity path
 
