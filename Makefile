@@ -16,8 +16,9 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
+# The demo study: 52 800 simulations, about 1-2 minutes; run again, it only rebuilds the report.
 demo: $(STAMP)
-	$(BIN)/stickslip run --building paper-4story --record elcentro_1940_s00e --model FM3 --mu-d 0.05 --mu-s 0.10 --v-s 0.0423 --delta 1 --duration 30
+	$(BIN)/stickslip study examples/demo.toml --out reports/demo --resume
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q

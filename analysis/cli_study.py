@@ -1,13 +1,15 @@
 """`stickslip study CONFIG.toml --out DIR` and `stickslip study report DIR`."""
 from __future__ import annotations
 
+import argparse
 import sys
 from pathlib import Path
 
-from . import study_report
+from . import rerun_log, study_report
 from .errors import InputError
-from .study import load_study
-from .study_run import DEFAULT_CHUNK, Progress, StudyRun, load_results, run_study
+from .study import Study, building_of, load_study
+from .study_run import (DEFAULT_CHUNK, Progress, StudyRun, chosen_runs, histories, load_results,
+                        run_study)
 
 
 def add_parser(commands, count) -> None:
@@ -25,12 +27,27 @@ def add_parser(commands, count) -> None:
                         "(default %(default)s)")
     p.add_argument("--resume", action="store_true",
                    help="continue a stopped run in --out, skipping the chunks on disk")
+    p.add_argument("--rerun", metavar="FILE.rrd",
+                   help="also write a Rerun recording: the study (intensity-response scatter, "
+                        "fragility curves) and the full histories of a few runs")
+    p.add_argument("--rerun-runs", metavar="SIM,SIM,...", type=_sims,
+                   help="the runs (results.parquet's sim) whose histories the recording holds "
+                        "(default: for each model at the highest level, the run with the "
+                        "largest base displacement and the median one)")
     p.set_defaults(command=_study)
+
+
+def _sims(text: str) -> list[int]:
+    try:
+        return [int(s) for s in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a comma-separated list of "
+                                         "simulation numbers") from None
 
 
 def _study(args) -> None:
     if args.target[0] == "report" and len(args.target) == 2:
-        _report(Path(args.target[1]))
+        _report(Path(args.target[1]), args)
         return
     if len(args.target) != 1:
         raise InputError(f"expected CONFIG.toml or report DIR, got {' '.join(args.target)!r}",
@@ -49,15 +66,29 @@ def _study(args) -> None:
         raise SystemExit(130) from None
     bar.close()
     print(_rates(run))
-    _report(Path(args.out))
+    _report(Path(args.out), args)
 
 
-def _report(out: Path) -> None:
+def _report(out: Path, args) -> None:
     study, manifest, results = load_results(out)
-    paths = study_report.write(study, manifest, results, out)
-    for line in study_report.headline(study, results):
+    agg = study_report.aggregates(study, results)
+    paths = study_report.write(study, manifest, results, agg, out)
+    for line in study_report.headline(study, agg):
         print(line)
+    if args.rerun:
+        paths.append(_recording(study, results, agg, args.rerun, args.rerun_runs))
     print(f"{len(paths)} files -> {out}")
+
+
+def _recording(study: Study, results, agg, path: str, sims: list[int] | None) -> Path:
+    chosen = ({f"sim-{s}": s for s in sims} if sims else chosen_runs(study, results))
+    runs_history = histories(study, results, list(chosen.values()))
+    building = building_of(study)
+    runs = [rerun_log.logged_run(id, results.iloc[sim], building, runs_history[sim])
+            for id, sim in chosen.items()]
+    scatter = results[["model", "level", *study.quantities]].rename(columns={"level": "im"})
+    view = rerun_log.StudyView(scatter, study_report.curves(study, agg))
+    return rerun_log.write_recording(path, runs, study=view)
 
 
 def _rates(run: StudyRun) -> str:

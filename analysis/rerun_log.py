@@ -210,8 +210,13 @@ def log_study(stream: rr.RecordingStream, study: StudyView) -> None:
         _log_plot(stream, f"/study/scatter/{peak}", study.scatter, "model", peak,
                   lambda xy, **style: rr.Points2D(xy, radii=-3.0, **style))
     for state, rows in study.fragility.groupby("limit_state", sort=False):
-        _log_plot(stream, f"/study/fragility/{state}", rows.sort_values("im"), "model",
+        _log_plot(stream, _fragility_entity(state), rows.sort_values("im"), "model",
                   "probability", lambda xy, **style: rr.LineStrips2D([xy], **style))
+
+
+def _fragility_entity(state) -> str:
+    """Limit-state names are free text: escaped, so that spaces and '/' stay in one part."""
+    return f"/study/fragility/{rr.escape_entity_path_part(str(state))}"
 
 
 def scatter_peaks(scatter: pd.DataFrame) -> list[str]:
@@ -277,7 +282,7 @@ def _study_tab(study: StudyView) -> rrb.Container:
     scatter = [rrb.Spatial2DView(name=f"{peak} vs im ({_LEGEND})", origin=f"/study/scatter/{peak}")
                for peak in scatter_peaks(study.scatter)]
     fragility = [rrb.Spatial2DView(name=f"P({state}) vs im ({_LEGEND})",
-                                   origin=f"/study/fragility/{state}")
+                                   origin=_fragility_entity(state))
                  for state in study.fragility["limit_state"].unique()]
     return rrb.Horizontal(rrb.Grid(*scatter), rrb.Grid(*fragility), name="study")
 

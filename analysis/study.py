@@ -26,7 +26,7 @@ from .toml_table import Table, load_toml, non_negative, one_of, positive
 
 MODELS = ("FM1", "FM2", "FM3")
 BASELINE = "FM1"
-MEASURES = {"scale": "", "pga": "g", "pgv": "m/s", "sa": "g"}  # measure -> unit of its levels
+MEASURES = im.MEASURE_UNITS  # measure -> the unit of its levels
 SAMPLINGS = ("monte-carlo", "latin-hypercube")
 # friction parameter -> the paper's value, used when the study leaves it out
 PARAMETERS = {"mu_d": None, "mu_ratio": 2.0, "v_s": 0.0423, "delta": 1.0}

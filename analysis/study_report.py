@@ -46,9 +46,9 @@ def aggregates(study: Study, results: pd.DataFrame) -> Aggregates:
                       aggregate.paired_ratios(results, q))
 
 
-def write(study: Study, manifest: dict, results: pd.DataFrame, out) -> list[Path]:
+def write(study: Study, manifest: dict, results: pd.DataFrame, agg: Aggregates,
+          out) -> list[Path]:
     out = Path(out)
-    agg = aggregates(study, results)
     paths = []
     for name in FILES:
         paths.append(out / f"{name}.csv")
@@ -59,10 +59,9 @@ def write(study: Study, manifest: dict, results: pd.DataFrame, out) -> list[Path
     return paths
 
 
-def headline(study: Study, results: pd.DataFrame) -> list[str]:
+def headline(study: Study, agg: Aggregates) -> list[str]:
     """What the terminal shows at the end: the paired ratios at the highest level and the
     fragility medians."""
-    agg = aggregates(study, results)
     top = max(study.intensity.levels)
     lines = [f"median paired ratio to {BASELINE} at the highest level ({_level(study, top)}):"]
     r = agg.ratios[agg.ratios["level"] == top]
@@ -78,21 +77,34 @@ def headline(study: Study, results: pd.DataFrame) -> list[str]:
     return lines
 
 
+def curves(study: Study, agg: Aggregates, points: int = 100) -> pd.DataFrame:
+    """The fitted fragility curves sampled over the levels: model, limit_state, im,
+    probability."""
+    levels = np.asarray(study.intensity.levels)
+    grid = np.linspace(levels.min() * 0.5, levels.max() * 1.2, points)
+    frames = [pd.DataFrame({"model": f["model"], "limit_state": f["limit_state"], "im": grid,
+                            "probability": fr.curve(f["theta"], f["beta"], grid)})
+              for _, f in agg.fragility.iterrows() if np.isfinite(f["theta"])]
+    return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(
+        columns=["model", "limit_state", "im", "probability"])
+
+
 def _fmt(x: float) -> str:
     return "n/a" if not np.isfinite(x) else f"{x:.3g}"
 
 
 def _im_label(study: Study) -> str:
     i = study.intensity
-    unit = MEASURES[i.measure]
-    name = f"Sa(T={i.period:g} s)" if i.measure == "sa" else i.measure.upper() if \
-        i.measure != "scale" else "scale factor"
-    return f"{name} ({unit})" if unit else name
+    if i.measure == "scale":
+        return "scale factor"
+    name = f"Sa(T={i.period:g} s)" if i.measure == "sa" else i.measure.upper()
+    return f"{name} ({MEASURES[i.measure]})"
 
 
 def _level(study: Study, level: float) -> str:
-    unit = MEASURES[study.intensity.measure]
-    return f"{study.intensity.measure} {level:g}{' ' + unit if unit else ''}"
+    i = study.intensity
+    return f"scale {level:g}" if i.measure == "scale" else f"{i.measure} {level:g} " \
+        f"{MEASURES[i.measure]}"
 
 
 # --- pages -----------------------------------------------------------------------------------

@@ -67,9 +67,7 @@ def run_study(study: Study, out, *, chunk_size: int = DEFAULT_CHUNK, resume: boo
     chunks.mkdir(parents=True, exist_ok=True)
     done = _chunks_on_disk(chunks, table)
     on_disk = sum(len(frame) for frame in done)
-    building = building_of(study)
-    systems = phase_systems(building.M_f, building.K_f, building.C_f, building.base_mass)
-    packed = PackedRecords.pack([(r.acc, r.dt) for r in records])
+    systems, packed = _engine_inputs(study, records)
     pga = np.array([r.pga for r in records])
     engine_seconds, computed = 0.0, 0
     for lo, hi in _todo(len(table), done, chunk_size):
@@ -93,16 +91,26 @@ def run_study(study: Study, out, *, chunk_size: int = DEFAULT_CHUNK, resume: boo
     return StudyRun(results, seconds, engine_seconds, computed, on_disk)
 
 
+def _engine_inputs(study: Study, records: list) -> tuple:
+    """The building's phase systems and the packed records: what every launch shares."""
+    b = building_of(study)
+    return (phase_systems(b.M_f, b.K_f, b.C_f, b.base_mass),
+            PackedRecords.pack([(r.acc, r.dt) for r in records]))
+
+
+def _batch(rows: pd.DataFrame) -> Batch:
+    col = lambda c: rows[c].to_numpy()  # noqa: E731
+    return Batch(model=np.array([MODELS[m] for m in col("model")], dtype=np.int32),
+                 mu_d=col("mu_d"), mu_s=col("mu_s"), v_s=col("v_s"), delta=col("delta"),
+                 record=col("record").astype(np.int32), scale=col("scale"))
+
+
 def _simulate(systems, packed: PackedRecords, pga: np.ndarray, rows: pd.DataFrame,
               study: Study) -> pd.DataFrame:
     """One launch: the plan rows with their peaks."""
-    col = lambda c: rows[c].to_numpy()  # noqa: E731
-    batch = Batch(model=np.array([MODELS[m] for m in col("model")], dtype=np.int32),
-                  mu_d=col("mu_d"), mu_s=col("mu_s"), v_s=col("v_s"), delta=col("delta"),
-                  record=col("record").astype(np.int32), scale=col("scale"))
-    peaks = run_batch(systems, packed, batch, g=G).peaks
+    peaks = run_batch(systems, packed, _batch(rows), g=G).peaks
     frame = rows.reset_index(drop=True).copy()
-    frame["pga_g"] = col("scale") * pga[col("record")] / G_STANDARD
+    frame["pga_g"] = rows["scale"].to_numpy() * pga[rows["record"].to_numpy()] / G_STANDARD
     for name in PEAKS + DIAGNOSTICS:
         frame[name] = peaks[name]
     if study.storey_height:
@@ -192,3 +200,30 @@ def load_results(out) -> tuple[Study, dict, pd.DataFrame]:
     config = manifest["config"]
     study = parse_study(config["text"], Path(config["path"]))
     return study, manifest, pd.read_parquet(out / "results.parquet")
+
+
+# --- histories of chosen runs ----------------------------------------------------------------
+
+def chosen_runs(study: Study, results: pd.DataFrame) -> dict[str, int]:
+    """For each model at the highest level: the run with the largest base displacement and
+    the median one (id -> sim)."""
+    top = results[results["level"] == max(study.intensity.levels)]
+    chosen = {}
+    for model, rows in top.groupby("model", sort=False):
+        bd = rows["base_disp_max"]
+        chosen[f"{model}-max"] = int(rows.loc[bd.idxmax(), "sim"])
+        chosen[f"{model}-median"] = int(rows.loc[(bd - bd.median()).abs().idxmin(), "sim"])
+    return chosen
+
+
+def histories(study: Study, results: pd.DataFrame, sims: list[int]) -> dict[int, dict]:
+    """The time histories of a few simulations, run again (the engine is deterministic: the
+    same row gives the same peaks)."""
+    bad = [s for s in sims if not 0 <= s < len(results)]
+    if bad:
+        raise InputError(f"sim {bad[0]} is not in this study (0-{len(results) - 1})",
+                         source="--rerun-runs")
+    systems, packed = _engine_inputs(study, load_records(study))
+    done = run_batch(systems, packed, _batch(results.iloc[sims]), g=G,
+                     history=range(len(sims)))
+    return {sim: done.histories[j] for j, sim in enumerate(sims)}

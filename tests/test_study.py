@@ -226,3 +226,31 @@ def test_config_errors_name_key_and_value(tmp_path, elcentro, old, new, message)
         load_records(study)  # files are read when the run starts, before any simulation
     assert message in str(err.value)
     assert str(path) in str(err.value) or "no-such-record" in message
+
+
+def test_study_recording_holds_the_chosen_runs(tmp_path, random_study):
+    """--rerun: the study's scatter and fragility curves, and the histories of the largest and
+    the median base displacement of each model at the highest level, run again to the same
+    peaks."""
+    from analysis.rerun_log import read_recording
+    from analysis.study_run import chosen_runs
+    out, rrd = tmp_path / "out", tmp_path / "study.rrd"
+    assert main(["study", str(random_study), "--out", str(out), "--rerun", str(rrd)]) == 0
+    results = pd.read_parquet(out / "results.parquet")
+    chosen = chosen_runs(load_study(random_study), results)
+    top = results[results["level"] == 0.8]
+    for model in ("FM1", "FM2", "FM3"):
+        rows = top[top["model"] == model]
+        assert chosen[f"{model}-max"] == rows.loc[rows["base_disp_max"].idxmax(), "sim"]
+        assert rows["base_disp_max"].min() <= results.loc[chosen[f"{model}-median"],
+                                                          "base_disp_max"] <= rows["base_disp_max"].max()
+    entities = read_recording(rrd)
+    assert {e.split("/")[2] for e in entities if e.startswith("/runs/")} == set(chosen)
+    for id, sim in chosen.items():
+        logged = entities[f"/runs/{id}/base/disp"]
+        disp = np.stack(logged.loc[logged["time"].notna(), "Scalars:scalars"].to_numpy())[:, 0]
+        # the history's peak is one of its samples; the engine's peak may fall between them
+        assert np.abs(disp).max() <= results.loc[sim, "base_disp_max"] * (1 + 1e-12)
+        assert np.abs(disp).max() >= 0.99 * results.loc[sim, "base_disp_max"]
+    assert any(e.startswith("/study/scatter/base_disp_max/") for e in entities)
+    assert any(e.startswith("/study/fragility/") for e in entities)
