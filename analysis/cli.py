@@ -51,8 +51,9 @@ BENCH_MODELS = ("FM1", "FM2", "FM3")
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
-    with contextlib.redirect_stdout(io.StringIO()):  # ti.init prints "Starting on arch=..."
-        ensure_taichi()
+    if args.command is not _view:  # the viewer simulates nothing
+        with contextlib.redirect_stdout(io.StringIO()):  # ti.init prints "Starting on arch=..."
+            ensure_taichi()
     try:
         args.command(args)
     except InputError as exc:

@@ -37,11 +37,16 @@ PEAK_OF = {"BD": "base_disp_max", "FD": "top_disp_max", "FA": "top_acc_max"}
 MARK_PCT, LIST_PCT = 2.0, 3.0   # differences marked in the tables; listed on the last page
 TABLE_COLUMNS = ("table", "IF", "mu_d", "model", "mu_ratio", "quantity", "computed",
                  "published", "diff_pct")
+# The conditioning check: every MDOF case again with the record's scale or mu_d (and mu_s with
+# it) 0.5 % off, far inside what a digitised record or a friction test pins down. A cell
+# that moves by more than its disagreement under these is ill-conditioned, not mis-modelled.
+PERTURBED = ({"scale_by": 0.995}, {"scale_by": 1.005}, {"mu_by": 0.995}, {"mu_by": 1.005})
 
 
 @dataclass(frozen=True)
 class Reproduction:
     tables: pd.DataFrame      # TABLE_COLUMNS, Tables 1-4 together
+    spread: pd.DataFrame      # per table cell: low, high of computed under PERTURBED
     spectra: pd.DataFrame     # figure, T, IF, mu_ratio, model, quantity, value
     histories: pd.DataFrame   # IF, model, time, quantity, value
     record: dict              # name, source, pga_g, dt, duration, units, is_paper
@@ -82,12 +87,14 @@ def sdof_cases(record: str, periods=PERIODS) -> list[dict]:
 
 
 def params(case: dict) -> SimulationParams:
-    """The engine's inputs of a case: scale = IF, mu_s = mu_ratio mu_d, v_s by the ratio."""
+    """The engine's inputs of a case: scale = IF, mu_s = mu_ratio mu_d, v_s by the ratio
+    (scale and both mu with a perturbation's factors, where the case has one)."""
     ratio = case["mu_ratio"]
-    friction = {} if math.isnan(ratio) else dict(mu_s=ratio * case["mu_d"], v_s=V_S[ratio])
-    return SimulationParams(building=case["building"], record=case["record"], scale=case["IF"],
-                            duration=DURATION, model=case["model"], mu_d=case["mu_d"],
-                            delta=DELTA, **friction).validated()
+    mu_d = case["mu_d"] * case.get("mu_by", 1.0)
+    friction = {} if math.isnan(ratio) else dict(mu_s=ratio * mu_d, v_s=V_S[ratio])
+    return SimulationParams(building=case["building"], record=case["record"],
+                            scale=case["IF"] * case.get("scale_by", 1.0), duration=DURATION,
+                            model=case["model"], mu_d=mu_d, delta=DELTA, **friction).validated()
 
 
 def run_cases(cases: list[dict], history: tuple[int, ...] = (),
@@ -104,11 +111,17 @@ def reproduce(record: str = PAPER_RECORD, periods=PERIODS,
               progress: Callable[[LaunchReport], None] | None = None) -> Reproduction:
     """Run the whole study and tidy it into the tables, spectra and histories."""
     start = time.perf_counter()
+    perturbed = [{**c, **p} for p in PERTURBED for c in mdof_cases(record)]
     cases = mdof_cases(record) + sdof_cases(record, periods)
     history = tuple(i for i, c in enumerate(cases) if _is_history(c))
-    results, done = run_cases(cases, history, progress)
-    mdof = results[results["building"] == "paper-4story"]
-    return Reproduction(tables=tables(mdof), spectra=spectra(results[results["T"].notna()]),
+    results, done = run_cases(cases + perturbed, history, progress)
+    nominal = results.iloc[:len(cases)]
+    mdof = nominal[nominal["building"] == "paper-4story"]
+    table = tables(mdof)
+    off = results.iloc[len(cases):]
+    runs = [off.iloc[k * len(mdof):(k + 1) * len(mdof)] for k in range(len(PERTURBED))]
+    return Reproduction(tables=table, spread=spread(table, runs),
+                        spectra=spectra(nominal[nominal["T"].notna()]),
                         histories=histories(cases, done.histories),
                         record=record_info(done.records[0]),
                         seconds=time.perf_counter() - start)
@@ -141,6 +154,14 @@ def tables(mdof: pd.DataFrame) -> pd.DataFrame:
     return (frame.assign(_m=frame["model"].map(order))
             .sort_values(["table", "IF", "mu_d", "_m", "mu_ratio"], kind="stable")
             .drop(columns="_m").reset_index(drop=True))
+
+
+def spread(table: pd.DataFrame, perturbed: list[pd.DataFrame]) -> pd.DataFrame:
+    """Per cell of table: the lowest and highest computed value over the nominal run and
+    the perturbed ones (the tables recomputed from each)."""
+    values = np.column_stack([table["computed"]] + [tables(p)["computed"] for p in perturbed])
+    return pd.DataFrame({"low": values.min(axis=1), "high": values.max(axis=1)},
+                        index=table.index)
 
 
 def _table1_rows(mdof: pd.DataFrame) -> list[tuple]:
@@ -221,9 +242,10 @@ def _peak(mdof: pd.DataFrame, IF, mu_d, model, mu_ratio, quantity) -> float:
     return float(value)
 
 
-def disagreements(table: pd.DataFrame, pct: float = LIST_PCT) -> pd.DataFrame:
+def disagreements(table: pd.DataFrame, spread: pd.DataFrame,
+                  pct: float = LIST_PCT) -> pd.DataFrame:
     """The cells more than pct % from the paper, with what is known about why."""
-    off = table[table["diff_pct"].abs() > pct].copy()
+    off = table[table["diff_pct"].abs() > pct].join(spread)
     off["why"] = [_why(row, table) for row in off.itertuples()]
     return off
 
@@ -233,11 +255,16 @@ def _why(cell, table: pd.DataFrame) -> str:
     known = KNOWN.get((cell.table, cell.IF, cell.mu_d, cell.model, ratio, cell.quantity))
     if known:
         return known
-    why = ("the fixed base has no friction: its ratio differs only through FM1's peak"
-           if cell.model == "fixed" else
-           "not explained; the paper integrates with Newmark's average acceleration method "
-           "and does not say how it finds the stick/slip transitions, whose timing the peaks "
-           "with stiction depend on")
+    if cell.model == "fixed":
+        why = "the fixed base has no friction: its ratio differs only through FM1's peak"
+    elif cell.low / (1 + LIST_PCT / 100) <= cell.published <= cell.high * (1 + LIST_PCT / 100):
+        why = (f"ill-conditioned: 0.5 % on the record's scale or on mu_d moves it over "
+               f"{cell.low:.4g}-{cell.high:.4g}, within {LIST_PCT:g} % of the published value")
+    else:
+        why = (f"not explained: 0.5 % on the record's scale or on mu_d moves it over "
+               f"{cell.low:.4g}-{cell.high:.4g} only; neither Newmark's method at the record "
+               "step, peaks at the samples, another El Centro digitisation, nor the variants of "
+               "damping, re-stick rule and Stribeck law tried reproduce it (issue 3)")
     fm1 = _table1_diff(cell, table)
     if cell.table != 1 and abs(fm1) > 1.0:
         why += f"; FM1's {cell.quantity} here, the denominator, is {fm1:+.1f} % from Table 1"
@@ -294,14 +321,17 @@ def histories(cases: list[dict], runs: dict[int, dict]) -> pd.DataFrame:
 # --- writing ---------------------------------------------------------------------------------
 
 def write(result: Reproduction, out, picture: Path | None = None) -> list[Path]:
-    """table1.csv ... table4.csv, spectra.csv, histories.csv and paper.pdf in out; the PDF
-    ends its Figures 6-8 with the picture (a Rerun screenshot of their runs) if given."""
+    """table1.csv ... table4.csv, disagreements.csv, spectra.csv, histories.csv and paper.pdf
+    in out; the PDF ends its Figures 6-8 with the picture (a Rerun screenshot of their runs)
+    if given."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     paths = []
     for table, rows in result.tables.groupby("table"):
         paths.append(out / f"table{table}.csv")
         write_csv(rows, paths[-1])
+    paths.append(out / "disagreements.csv")
+    write_csv(disagreements(result.tables, result.spread), paths[-1])
     for name in ("spectra", "histories"):
         paths.append(out / f"{name}.csv")
         write_csv(getattr(result, name), paths[-1])
@@ -332,7 +362,7 @@ def _pages(result: Reproduction, picture: Path | None = None):
                             quantity)
     if picture is not None:
         yield _picture_page(picture)
-    off = disagreements(result.tables)
+    off = disagreements(result.tables, result.spread)
     for start in range(0, max(len(off), 1), 12):
         yield _disagreement_page(off.iloc[start:start + 12], len(off))
 

@@ -78,5 +78,6 @@ RATIOS = {
 KNOWN = {
     (1, 2.0, 0.02, "FM1", None, "FD"):
         "the independent scipy reference solver (analysis/reference.py) also gives 0.00504 m; "
-        "the paper prints two significant digits, and 0.0052 is the rounding of 0.00515-0.00525",
+        "the paper's fixed-base ratio here (18.46, with a fixed-base FD that agrees within "
+        "0.5 %) implies it had 0.00522 m, so this is no rounding; not explained (issue 3)",
 }

@@ -20,8 +20,8 @@ from analysis.records import Record
 
 # Cells outside the tolerance, each with what is known about why (not skipped: asserted).
 TABLE1_OFF = {
-    (2.0, 0.02, "FD"): "the reference solver also gives 0.00504 m; the paper prints 0.0052 "
-                       "(two significant digits)",
+    (2.0, 0.02, "FD"): "the reference solver also gives 0.00504 m; the paper's own fixed-base "
+                       "ratio implies 0.00522 m, so it is no rounding: not explained",
 }
 FIXED_OFF = {  # the ratio is divided by Table 1's FD at IF 2.0, mu_d 0.02 (above)
     (2, 2.0, "FD"): "FM1's FD, the denominator, is 3.2 % below the paper's 0.0052",
@@ -43,12 +43,13 @@ def report(elcentro, tmp_path_factory):
     with contextlib.redirect_stdout(printed), contextlib.redirect_stderr(io.StringIO()):
         assert cli(["paper", "--record", elcentro, "--out", out]) == 0
     tables = pd.concat(pd.read_csv(out / f"table{t}.csv") for t in (1, 2, 3, 4))
-    return out, printed.getvalue(), tables
+    return out, printed.getvalue(), tables, pd.read_csv(out / "disagreements.csv")
 
 
 def test_it_writes_every_file_with_the_documented_columns(report):
-    out, printed, tables = report
-    for name in ("table1", "table2", "table3", "table4", "spectra", "histories"):
+    out, printed, tables, _ = report
+    for name in ("table1", "table2", "table3", "table4", "disagreements", "spectra",
+                 "histories"):
         assert (out / f"{name}.csv").stat().st_size > 0
     assert list(tables.columns) == list(paper.TABLE_COLUMNS)
     # Table 1: 27 cells; Tables 2-4: 3 IF x (FM1, FM2, FM3: 9 cells; fixed: 6) x 3 = 297
@@ -80,11 +81,11 @@ def test_table1_is_within_1_percent_of_the_paper(report):
     assert_within_1_percent(t1, TABLE1_OFF, lambda cell: (cell.IF, cell.mu_d, cell.quantity))
 
 
-@pytest.mark.xfail(strict=True, reason="151 of 162 ratio cells (93.2 %) are within 3 %: the "
-                   "11 outside are Table 2 IF 2.0 FD (6 cells, FM1's FD, the denominator, is "
-                   "-3.2 % from Table 1, and the FM2/FM3 peaks differ too), Table 3 IF 1.0 and "
-                   "Table 4 IF 2.0 at mu_s/mu_d 2.5 (FM2 BD +10.2 % in both, the same cell by "
-                   "the scaling invariance), and four FM3 cells; none explained yet")
+@pytest.mark.xfail(strict=True, reason="151 of 162 ratio cells (93.2 %) are within 3 %. Of "
+                   "the 11 outside, 3 (Table 4 IF 2.0 FM3 2.5) are ill-conditioned: 0.5 % on "
+                   "the scale or mu_d reaches the published value (disagreements.csv). The "
+                   "other 8 (Table 2 IF 2.0 FD, FM2 2.5 BD in Tables 3 and 4, Table 3 FM3 2.5 "
+                   "BD) are not explained by any variant tried (issue 3)")
 def test_95_percent_of_the_ratio_cells_are_within_3_percent_of_the_paper(report):
     ratios = report[2].query("table > 1 and model in ['FM2', 'FM3']")
     assert len(ratios) == 162
@@ -101,7 +102,7 @@ def test_the_pdf_has_every_page(report):
     out = report[0]
     pdf = (out / "paper.pdf").read_bytes()
     assert pdf.startswith(b"%PDF") and pdf.rstrip().endswith(b"%%EOF")
-    off = paper.disagreements(report[2])
+    off = report[3]
     # title, Tables 1-4, Figures 4-5, Figures 6-8, then the disagreements, 12 a page
     pages = 1 + 4 + 2 + 3 + math.ceil(len(off) / 12)
     assert len(re.findall(rb"/Type\s*/Page\b", pdf)) == pages
@@ -112,10 +113,18 @@ def test_the_pdf_has_every_page(report):
 
 
 def test_the_disagreements_name_both_values_and_a_reason(report):
-    off = paper.disagreements(report[2])
+    tables, off = report[2], report[3]
+    assert len(off) == (tables["diff_pct"].abs() > 3.0).sum()
     assert (off["diff_pct"].abs() > 3.0).all() and off["why"].str.len().min() > 20
     cell = off.query("table == 1").iloc[0]
     assert "reference solver" in cell["why"]
+    # Each cell ran again with the record's scale and mu_d 0.5 % off: the range it spans
+    # holds the nominal value, and a cell is called ill-conditioned exactly when the
+    # published value lies within 3 % of that range.
+    assert ((off["low"] <= off["computed"]) & (off["computed"] <= off["high"])).all()
+    near = (off["published"] >= off["low"] / 1.03) & (off["published"] <= off["high"] * 1.03)
+    friction = off["model"].isin(["FM2", "FM3"])
+    assert (off.loc[friction, "why"].str.startswith("ill-conditioned") == near[friction]).all()
 
 
 def test_without_a_record_it_says_which_one_it_needs_and_exits_2(capsys):
