@@ -234,12 +234,13 @@ def _log_plot(stream, entity: str, table: pd.DataFrame, by: str, y: str, draw) -
 # --- blueprint -------------------------------------------------------------------------------
 
 def blueprint(runs: Sequence[LoggedRun], study: StudyView | None = None) -> rrb.Blueprint:
-    """Tabs of RUNS_PER_TAB runs side by side, and a study tab; the time cursor at the end."""
+    """A study tab first (the overview), then tabs of RUNS_PER_TAB runs side by side; the
+    time cursor at the end."""
     tabs = [rrb.Horizontal(*(_run_column(r, magnification(runs)) for r in group),
                            name=" | ".join(r.id for r in group))
             for group in _groups(runs, RUNS_PER_TAB)]
     if study is not None:
-        tabs.append(_study_tab(study))
+        tabs.insert(0, _study_tab(study))
     return rrb.Blueprint(rrb.Tabs(*tabs), rrb.BlueprintPanel(state="collapsed"),
                          rrb.SelectionPanel(state="collapsed"),
                          rrb.TimePanel(state="collapsed", timeline=TIMELINE, play_state="following"))
@@ -279,12 +280,23 @@ def _building_view(run: LoggedRun, root: str, scale: float) -> rrb.Spatial2DView
 
 
 def _study_tab(study: StudyView) -> rrb.Container:
-    scatter = [rrb.Spatial2DView(name=f"{peak} vs im ({_LEGEND})", origin=f"/study/scatter/{peak}")
+    scatter = [rrb.Spatial2DView(name=f"{peak} vs im ({_LEGEND})", origin=f"/study/scatter/{peak}",
+                                 visual_bounds=_bounds(study.scatter, peak))
                for peak in scatter_peaks(study.scatter)]
     fragility = [rrb.Spatial2DView(name=f"P({state}) vs im ({_LEGEND})",
-                                   origin=_fragility_entity(state))
-                 for state in study.fragility["limit_state"].unique()]
+                                   origin=_fragility_entity(state),
+                                   visual_bounds=_bounds(rows, "probability"))
+                 for state, rows in study.fragility.groupby("limit_state", sort=False)]
     return rrb.Horizontal(rrb.Grid(*scatter), rrb.Grid(*fragility), name="study")
+
+
+def _bounds(table: pd.DataFrame, y: str) -> rrb.VisualBounds2D:
+    """The whole plot in view, with a margin: in the frame of _upright, y is -y * scale."""
+    x, scale = table["im"], _extent(table["im"]) / _extent(table[y])
+    pad = 0.05 * _extent(x)
+    return rrb.VisualBounds2D(x_range=[x.min() - pad, x.max() + pad],
+                              y_range=[-table[y].max() * scale - pad,
+                                       -table[y].min() * scale + pad])
 
 
 # --- reading back ----------------------------------------------------------------------------
