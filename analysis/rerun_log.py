@@ -31,6 +31,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from .buildings import G, Building
+from .errors import InputError
 from .runs import write_atomically
 
 TIMELINE = "time"
@@ -356,6 +357,10 @@ def screenshot(rrd, png, *, size: str = "1280x800", timeout: float = 60.0) -> Pa
     import time
     from rerun.experimental import ViewerClient
 
+    if not screenshot_supported():
+        raise InputError(f"needs rerun-sdk 0.41 or later to drive the viewer (this is "
+                         f"{rr.__version__}); open the file in the viewer and save the picture "
+                         "there", source="--screenshot")
     port = _free_port()
     viewer = subprocess.Popen(viewer_command(rrd, "--headless", "--window-size", size,
                                              port=str(port)),
@@ -370,6 +375,12 @@ def screenshot(rrd, png, *, size: str = "1280x800", timeout: float = 60.0) -> Pa
         viewer.terminate()
         viewer.wait(timeout=10)
     return Path(png)
+
+
+def screenshot_supported() -> bool:
+    """The viewer client that screenshot() drives came with rerun-sdk 0.41 (Python 3.11+)."""
+    from rerun.experimental import ViewerClient
+    return hasattr(ViewerClient, "get_state")
 
 
 def _free_port() -> int:

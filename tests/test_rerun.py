@@ -89,6 +89,11 @@ def test_screenshot(fm2, tmp_path):
                     "apt-get install -y mesa-vulkan-drivers libvulkan1")
     rrd = write_recording(tmp_path / "run.rrd", [_logged(fm2)])
     png = tmp_path / "run.png"
+    if not rerun_log.screenshot_supported():  # rerun-sdk 0.39, the last for Python 3.10
+        with pytest.raises(SystemExit) as stop:
+            main(["view", str(rrd), "--screenshot", str(png)])
+        assert stop.value.code == 2
+        pytest.skip("rerun-sdk < 0.41 has no viewer client to drive: --screenshot says so")
     assert main(["view", str(rrd), "--screenshot", str(png), "--size", "640x400"]) == 0
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     import matplotlib.image
