@@ -20,7 +20,9 @@ def add_parser(commands, count) -> None:
         "engine, then write results.parquet, the aggregate CSVs and report.pdf to --out. "
         "`stickslip study report DIR` rebuilds the aggregates and the report from a finished "
         "run without simulating.")
-    p.add_argument("target", nargs="+", metavar="CONFIG.toml | report DIR")
+    p.add_argument("target", metavar="CONFIG.toml|report",
+                   help="the study file; or the word report, followed by a run's folder")
+    p.add_argument("folder", nargs="?", metavar="DIR", help="with report: the run's --out")
     p.add_argument("--out", metavar="DIR", help="output folder (required with a study file)")
     p.add_argument("--chunk-size", type=count(1), default=DEFAULT_CHUNK, metavar="N",
                    help="simulations per engine launch and per file on disk "
@@ -46,15 +48,18 @@ def _sims(text: str) -> list[int]:
 
 
 def _study(args) -> None:
-    if args.target[0] == "report" and len(args.target) == 2:
-        _report(Path(args.target[1]), args)
+    if args.target == "report":
+        if args.folder is None:
+            raise InputError("report needs the folder of a finished run: stickslip study "
+                             "report DIR", source="study")
+        _report(Path(args.folder), args)
         return
-    if len(args.target) != 1:
-        raise InputError(f"expected CONFIG.toml or report DIR, got {' '.join(args.target)!r}",
-                         source="study")
+    if args.folder is not None:
+        raise InputError(f"{args.folder!r}: a study takes one file; its output folder is "
+                         "--out DIR", source="study")
     if args.out is None:
         raise InputError("say where the study goes: --out DIR", source="--out")
-    study = load_study(args.target[0])
+    study = load_study(args.target)
     bar = ProgressBar()
     try:
         run = run_study(study, args.out, chunk_size=args.chunk_size, resume=args.resume,
