@@ -16,7 +16,7 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
-# The demo study: 52 800 simulations, about 1-2 minutes; run again, it only rebuilds the report.
+# The demo study: 52 800 simulations, about 30 s; run again, it only rebuilds the report.
 demo: $(STAMP)
 	$(BIN)/stickslip study examples/demo.toml --out reports/demo --resume
 
