@@ -50,6 +50,7 @@ class StochasticRecords:
 @dataclass(frozen=True)
 class RecordSet:
     suites: tuple[str, ...] = ()
+    normalized: bool = False               # suites as FEMA P695 normalises them (PGV)
     files: tuple[str, ...] = ()            # files or folders, relative to the study file
     stochastic: StochasticRecords | None = None
     duration: float | None = None          # s from each record's start; None: whole records
@@ -116,7 +117,8 @@ def parse_study(text: str, path: Path) -> Study:
     here = path.parent
     building, height = _building(top.table("building", ("preset", "T", "file", "storey_height")),
                                  here)
-    records = _records(top.table("records", ("suites", "files", "stochastic", "duration")))
+    records = _records(top.table("records", ("suites", "normalized", "files", "stochastic",
+                                             "duration")))
     intensity = _intensity(top.table("intensity", ("measure", "levels", "period")))
     friction = _friction(top.table("friction", ("models", "sampling", "samples", "seed",
                                                 *PARAMETERS)))
@@ -163,6 +165,7 @@ def _records(t: Table) -> RecordSet:
         if s not in SUITES:
             raise InputError(f"suites[{i}] = {s!r} is not a built-in suite; known: "
                              f"{', '.join(SUITES)}", source=t.source)
+    normalized = t.get("normalized", bool, False)
     files = tuple(t.get("files", list, []))
     for i, f in enumerate(files):
         if not isinstance(f, str):
@@ -184,7 +187,7 @@ def _records(t: Table) -> RecordSet:
     if not (suites or files or stochastic):
         raise InputError("no records: give suites, files or a [records.stochastic] table",
                          source=t.source)
-    return RecordSet(suites, files, stochastic, duration)
+    return RecordSet(suites, normalized, files, stochastic, duration)
 
 
 def _intensity(t: Table) -> Intensity:
@@ -246,7 +249,7 @@ PLAN_COLUMNS = ("sim", "record", "record_name", "level", "scale", "sample", "mod
 def load_records(study: Study) -> list[Record]:
     """The study's records, trimmed, in a fixed order: suites, files, stochastic."""
     rs = study.records
-    records = [r for s in rs.suites for r in fema_p695(SUITES[s])]
+    records = [r for s in rs.suites for r in fema_p695(SUITES[s], normalized=rs.normalized)]
     here = Path(study.source).parent
     for f in rs.files:
         records += [read_record(p) for p in _record_files(here, f)]

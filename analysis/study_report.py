@@ -122,7 +122,8 @@ def _pages(study: Study, manifest: dict, results: pd.DataFrame, agg: Aggregates)
 def _title_page(study: Study, manifest: dict, results: pd.DataFrame):
     rs, f, i = study.records, study.friction, study.intensity
     records = results.drop_duplicates("record")
-    sources = [*(f"suite {s}" for s in rs.suites), *(f"files {p}" for p in rs.files)]
+    normalised = " (FEMA-normalised)" if rs.normalized else ""
+    sources = [*(f"suite {s}{normalised}" for s in rs.suites), *(f"files {p}" for p in rs.files)]
     if rs.stochastic:
         sources.append(f"{rs.stochastic.count} stochastic (Rezaeian & Der Kiureghian), seed "
                        f"{rs.stochastic.seed}: {rs.stochastic.model}")
