@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import hashlib
 import json
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -90,7 +90,11 @@ class Study:
     intensity: Intensity
     friction: Friction
     limit_states: tuple[LimitState, ...]
-    fingerprint: str = field(default="", compare=False)  # of the file's content
+    text: str = field(default="", compare=False, repr=False)  # the file as it was read
+
+    @property
+    def fingerprint(self) -> str:
+        return hashlib.sha256(self.text.encode()).hexdigest()[:16]
 
     @property
     def quantities(self) -> tuple[str, ...]:
@@ -124,13 +128,10 @@ def parse_study(text: str, path: Path) -> Study:
                                                 *PARAMETERS)))
     states = top.get("limit_state", list, [])
     top.done()
-    study = Study(name, str(path), building, height, records, intensity, friction, ())
-    limit_states = tuple(_limit_state(Table(s, f"{path}: [[limit_state]] {i + 1}",
-                                            ("name", "quantity", "capacity")), study)
-                         for i, s in enumerate(states))
-    digest = hashlib.sha256(text.encode()).hexdigest()[:16]
-    return Study(name, str(path), building, height, records, intensity, friction, limit_states,
-                 digest)
+    study = Study(name, str(path), building, height, records, intensity, friction, (), text)
+    return replace(study, limit_states=tuple(
+        _limit_state(Table(s, f"{path}: [[limit_state]] {i + 1}", ("name", "quantity", "capacity")),
+                     study) for i, s in enumerate(states)))
 
 
 def _building(t: Table, here: Path) -> tuple[str, float | None]:
@@ -220,7 +221,7 @@ def _friction(t: Table) -> Friction:
         raw = t.get(key, object, default)
         if raw is None:
             raise InputError(f"missing key {key!r}", source=t.source)
-        distributions[key] = Distribution.from_table(raw, f"{t.source.rstrip(']')}.{key}]")
+        distributions[key] = Distribution.from_table(raw, t.child(key))
     t.done()
     return Friction(models, distributions, sampling, samples, seed)
 
@@ -299,6 +300,7 @@ def plan(study: Study, records: list[Record]) -> pd.DataFrame:
 def describe(study: Study) -> dict:
     """The study as plain data, for the report and the run's manifest."""
     d = asdict(study)
+    del d["text"]  # the manifest keeps it apart, as the config to parse again
     d["friction"]["distributions"] = {k: str(v) for k, v in study.friction.distributions.items()}
     return json.loads(json.dumps(d, default=str))
 

@@ -54,8 +54,7 @@ class StudyRun:
 
 
 def run_study(study: Study, out, *, chunk_size: int = DEFAULT_CHUNK, resume: bool = False,
-              progress: Callable[[Progress], None] | None = None,
-              history: Callable[[pd.DataFrame], None] | None = None) -> StudyRun:
+              progress: Callable[[Progress], None] | None = None) -> StudyRun:
     """Run every simulation of the study not yet on disk; return all results."""
     start = time.perf_counter()
     out = Path(out)
@@ -160,7 +159,7 @@ def _assemble(frames: list[pd.DataFrame], n: int) -> pd.DataFrame:
 def _manifest(study: Study, table: pd.DataFrame) -> dict:
     plan_hash = int(pd.util.hash_pandas_object(table, index=False).sum() % (1 << 62))
     return {"study": describe(study), "fingerprint": study.fingerprint,
-            "config": {"path": study.source, "text": Path(study.source).read_text()},
+            "config": {"path": study.source, "text": study.text},
             "simulations": len(table), "plan_hash": plan_hash}
 
 

@@ -67,12 +67,14 @@ class Table:
             numbers.append(x)
         return tuple(numbers)
 
-    def table(self, key: str, known: tuple[str, ...], default: Any = _MISSING) -> Table | Any:
+    def table(self, key: str, known: tuple[str, ...]) -> Table:
         """A sub-table, read the same way."""
-        if key not in self._left and default is not _MISSING:
-            return default
-        return Table(self.get(key, dict), f"{self.source.rstrip(']')}.{key}]"
-                     if self.source.endswith("]") else f"{self.source} [{key}]", known)
+        return Table(self.get(key, dict), self.child(key), known)
+
+    def child(self, key: str) -> str:
+        """What a sub-table of key is called in errors: 'demo.toml: [friction.mu_d]'."""
+        return (f"{self.source.rstrip(']')}.{key}]" if self.source.endswith("]")
+                else f"{self.source} [{key}]")
 
     def done(self) -> None:
         if self._left:
