@@ -158,7 +158,7 @@ def _fragility_page(study: Study, agg: Aggregates, states):
     cols = min(len(states), 2)
     rows = (len(states) + 1) // 2
     fig, axes = pdf.figure("Fragility: lognormal MLE (Baker 2015). Points: fraction exceeding "
-                           "per stripe (90 % Wilson). Band: 90 % bootstrap over records",
+                           "per stripe (90 % Wilson). Band: 90 % BCa bootstrap over records",
                            rows, cols)
     levels = np.asarray(study.intensity.levels)
     grid = np.linspace(levels.min() * 0.5, levels.max() * 1.2, 200)

@@ -8,7 +8,7 @@ import pytest
 from scipy import stats
 
 from analysis.errors import InputError
-from analysis.fragility import curve, exceedance, fit_lognormal, fit_table, stripe_counts
+from analysis.fragility import bca_interval, curve, exceedance, fit_lognormal, fit_table, stripe_counts
 
 THETA, BETA = 0.6, 0.4  # g
 LEVELS = THETA * np.exp(BETA * np.linspace(-2, 2, 10))  # stripes from p = 0.02 to 0.98
@@ -139,13 +139,36 @@ def coverage(resampled: str, experiments: int) -> np.ndarray:
 def test_record_bootstrap_intervals_cover_the_truth_and_a_simulation_bootstrap_would_not():
     """Nominal coverage is 0.90; over 30 experiments a coverage near 0.85 has a standard error
     of 0.065. Resampling records: theta at least 0.70 (nominal less 3 of those). beta's
-    percentile interval is known to fall short with 44 records whose variation dominates
-    (measured 0.79 over 150 experiments, 0.88 when the records do not differ), so at least
-    0.55. Resampling simulations as if independent misses the records' correlation (measured
-    0.33 and 0.35 over 40): below 0.60 in 20 experiments."""
+    interval falls short with 44 records whose variation dominates (BCa with 100 resamples:
+    0.82 over 150 experiments, where the plain percentile interval had 0.79; with 200
+    resamples 0.87 against 0.84 over 300), so at least 0.65. Resampling simulations as if
+    independent misses the records' correlation (measured 0.35 and 0.35 over 40): below 0.60
+    in 20 experiments."""
     theta_coverage, beta_coverage = coverage("record", experiments=30)
-    assert theta_coverage >= 0.70 and beta_coverage >= 0.55, (theta_coverage, beta_coverage)
+    assert theta_coverage >= 0.70 and beta_coverage >= 0.65, (theta_coverage, beta_coverage)
     assert np.all(coverage("simulation", experiments=20) < 0.60)
+
+
+def test_bca_interval_agrees_with_scipy_where_the_percentile_interval_does_not():
+    """The standard deviation of 100 exponential draws: biased and skewed, so BCa moves the
+    interval up by about a tenth. scipy.stats.bootstrap(method='BCa') on its own 20 000
+    resamples is the reference; Monte Carlo noise between the two is about 1 %."""
+    x = np.random.default_rng(1).exponential(1.0, 100)
+    def std(a, axis=-1):
+        return np.std(a, axis=axis, ddof=1)
+    reference = stats.bootstrap((x,), std, confidence_level=0.9, n_resamples=20000,
+                                method="BCa", random_state=2).confidence_interval
+    boot = std(x[np.random.default_rng(3).integers(0, len(x), (20000, len(x)))])
+    jackknife = [std(np.delete(x, i)) for i in range(len(x))]
+    ours = bca_interval(boot, std(x), jackknife)
+    np.testing.assert_allclose(ours, [reference.low, reference.high], rtol=0.025)
+    assert np.all(np.abs(np.percentile(boot, [5, 95]) / ours - 1) > 0.05)
+
+
+def test_bca_interval_without_bias_or_skew_is_the_percentile_interval():
+    boot = np.concatenate([-np.arange(1.0, 501), np.arange(1.0, 501)])  # symmetric about 0
+    jackknife = [-1.0, 1.0, -2.0, 2.0]
+    np.testing.assert_allclose(bca_interval(boot, 0.0, jackknife), np.percentile(boot, [5, 95]))
 
 
 def test_every_curve_is_bootstrapped_on_the_same_record_resamples():
