@@ -23,7 +23,8 @@ def add_parser(commands, count) -> None:
     p.add_argument("target", metavar="CONFIG.toml|report",
                    help="the study file; or the word report, followed by a run's folder")
     p.add_argument("folder", nargs="?", metavar="DIR", help="with report: the run's --out")
-    p.add_argument("--out", metavar="DIR", help="output folder (required with a study file)")
+    p.add_argument("--out", metavar="DIR", help="output folder (required with a study file; "
+                   "with report, where the report goes: DIR itself by default)")
     p.add_argument("--chunk-size", type=count(1), default=DEFAULT_CHUNK, metavar="N",
                    help="simulations per engine launch and per file on disk "
                         "(default %(default)s)")
@@ -52,7 +53,7 @@ def _study(args) -> None:
         if args.folder is None:
             raise InputError("report needs the folder of a finished run: stickslip study "
                              "report DIR", source="study")
-        _report(Path(args.folder), args)
+        _report(Path(args.folder), Path(args.out or args.folder), args)
         return
     if args.folder is not None:
         raise InputError(f"{args.folder!r}: a study takes one file; its output folder is "
@@ -71,11 +72,13 @@ def _study(args) -> None:
         raise SystemExit(130) from None
     bar.close()
     print(_rates(run))
-    _report(Path(args.out), args)
+    _report(Path(args.out), Path(args.out), args)
 
 
-def _report(out: Path, args) -> None:
-    study, manifest, results = load_results(out)
+def _report(run: Path, out: Path, args) -> None:
+    """Aggregate the results of the run in `run` and write the report into `out`."""
+    study, manifest, results = load_results(run)
+    out.mkdir(parents=True, exist_ok=True)
     agg = study_report.aggregates(study, results)
     paths = study_report.write(study, manifest, results, agg, out)
     for line in study_report.headline(study, agg):

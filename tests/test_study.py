@@ -154,7 +154,7 @@ def _pdf_pages(path) -> int:
 
 def test_cli_study_and_report(tmp_path, random_study, capsys):
     """The command writes the results, the four aggregates and the report; `study report`
-    rebuilds them from the results alone."""
+    rebuilds them from the results alone, in the run's folder or in another one."""
     out = tmp_path / "out"
     assert main(["study", str(random_study), "--out", str(out), "--chunk-size", "20"]) == 0
     printed = capsys.readouterr()
@@ -178,6 +178,10 @@ def test_cli_study_and_report(tmp_path, random_study, capsys):
     assert main(["study", "report", str(out)]) == 0
     assert (out / "summary.csv").is_file()
     assert "simulations [" not in capsys.readouterr().err
+    elsewhere = tmp_path / "elsewhere" / "report"
+    assert main(["study", "report", str(out), "--out", str(elsewhere)]) == 0
+    assert (elsewhere / "fragility.csv").read_bytes() == (out / "fragility.csv").read_bytes()
+    assert _pdf_pages(elsewhere / "report.pdf") == 8 and not (elsewhere / "results.parquet").exists()
 
 
 @pytest.mark.skipif(shutil.which("pdftoppm") is None, reason="pdftoppm (poppler-utils) is "
