@@ -157,7 +157,7 @@ def test_bca_interval_agrees_with_scipy_where_the_percentile_interval_does_not()
     def std(a, axis=-1):
         return np.std(a, axis=axis, ddof=1)
     reference = stats.bootstrap((x,), std, confidence_level=0.9, n_resamples=20000,
-                                method="BCa", random_state=2).confidence_interval
+                                method="BCa", rng=np.random.default_rng(2)).confidence_interval
     boot = std(x[np.random.default_rng(3).integers(0, len(x), (20000, len(x)))])
     jackknife = [std(np.delete(x, i)) for i in range(len(x))]
     ours = bca_interval(boot, std(x), jackknife)
