@@ -84,9 +84,13 @@ class Building:
         return M @ phi @ np.diag(2.0 * self.damping_ratio * w) @ phi.T @ M
 
 
-def paper_4story() -> Building:
+PAPER_BASE_MASS = 470.0  # kg, as the paper states it
+
+
+def paper_4story(base_mass: float = PAPER_BASE_MASS) -> Building:
     """Yang et al. (1990) as used in the paper: base 470 kg, four storeys of 350.2 kg, 573.6 kN/m."""
-    return Building("paper-4story", (350.2,) * 4, (573.6e3,) * 4, 470.0, 0.05)
+    name = "paper-4story" if base_mass == PAPER_BASE_MASS else f"paper-4story:m_b={base_mass:g}"
+    return Building(name, (350.2,) * 4, (573.6e3,) * 4, base_mass, 0.05)
 
 
 def paper_sdof(period: float) -> Building:
@@ -103,7 +107,7 @@ def rigid_block(mass: float = 1000.0) -> Building:
     return Building(f"rigid-block:m={mass:g}", (), (), mass, 0.05)
 
 
-PRESETS = ("paper-4story", "paper-sdof:T=<period s>", "rigid-block[:m=<mass kg>]")
+PRESETS = ("paper-4story[:m_b=<base mass kg>]", "paper-sdof:T=<period s>", "rigid-block[:m=<mass kg>]")
 
 
 def _preset(spec: str) -> Building:
@@ -117,8 +121,8 @@ def _preset(spec: str) -> Building:
             raise InputError(f"parameter {item!r} of building {spec!r} is not KEY=NUMBER",
                              source="--building") from None
     try:
-        if name == "paper-4story" and not params:
-            return paper_4story()
+        if name == "paper-4story" and set(params) <= {"m_b"}:
+            return paper_4story(params.get("m_b", PAPER_BASE_MASS))
         if name == "paper-sdof" and set(params) == {"T"}:
             return paper_sdof(params["T"])
         if name == "rigid-block" and set(params) <= {"m"}:

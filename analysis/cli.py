@@ -338,6 +338,8 @@ def _paper(args) -> None:
     for table in (1, *paper.TABLE_MU_D):
         print(_grid_text(paper.TITLES[table], paper.grid(result.tables, table)))
     print(_agreement(result.tables))
+    print(f"with the base mass read as {paper.OTHER_BASE_MASS:.1f} kg (350.2 kg as 75 % of it): "
+          f"{_agreement(result.other_reading)}")
     print(f"{_count_of(len(paths), 'file')} -> {args.out} ({result.seconds:.1f} s)")
 
 

@@ -41,12 +41,17 @@ TABLE_COLUMNS = ("table", "IF", "mu_d", "model", "mu_ratio", "quantity", "comput
 # it) 0.5 % off, far inside what a digitised record or a friction test pins down. A cell
 # that moves by more than its disagreement under these is ill-conditioned, not mis-modelled.
 PERTURBED = ({"scale_by": 0.995}, {"scale_by": 1.005}, {"mu_by": 0.995}, {"mu_by": 1.005})
+# The paper gives the base mass twice: 470 kg, and the storeys' 350.2 kg as "75 % of the base
+# mass", which makes it 350.2 / 0.75 = 466.9 kg. The MDOF cases run under this reading too.
+OTHER_BASE_MASS = 350.2 / 0.75
+OTHER_READING = f"paper-4story:m_b={OTHER_BASE_MASS!r}"
 
 
 @dataclass(frozen=True)
 class Reproduction:
     tables: pd.DataFrame      # TABLE_COLUMNS, Tables 1-4 together
     spread: pd.DataFrame      # per table cell: low, high of computed under PERTURBED
+    other_reading: pd.DataFrame  # TABLE_COLUMNS again, computed with OTHER_BASE_MASS
     spectra: pd.DataFrame     # figure, T, IF, mu_ratio, model, quantity, value
     histories: pd.DataFrame   # IF, model, time, quantity, value
     record: dict              # name, source, pga_g, dt, duration, units, is_paper
@@ -61,14 +66,14 @@ def _case(building: str, record: str, IF: float, mu_d: float, model: str,
                 mu_ratio=mu_ratio, **tags)
 
 
-def mdof_cases(record: str, intensities=IFS, mu_ds=MU_DS) -> list[dict]:
+def mdof_cases(record: str, intensities=IFS, mu_ds=MU_DS, building="paper-4story") -> list[dict]:
     """Tables 1-4: per IF, the fixed base, and per mu_d FM1 and FM2/FM3 at every ratio."""
     cases = []
     for IF in intensities:
-        cases.append(_case("paper-4story", record, IF, mu_ds[0], "fixed"))
+        cases.append(_case(building, record, IF, mu_ds[0], "fixed"))
         for mu_d in mu_ds:
-            cases.append(_case("paper-4story", record, IF, mu_d, "FM1"))
-            cases += [_case("paper-4story", record, IF, mu_d, model, ratio)
+            cases.append(_case(building, record, IF, mu_d, "FM1"))
+            cases += [_case(building, record, IF, mu_d, model, ratio)
                       for ratio in MU_RATIOS for model in ("FM2", "FM3")]
     return cases
 
@@ -114,13 +119,15 @@ def reproduce(record: str = PAPER_RECORD, periods=PERIODS,
     perturbed = [{**c, **p} for p in PERTURBED for c in mdof_cases(record)]
     cases = mdof_cases(record) + sdof_cases(record, periods)
     history = tuple(i for i, c in enumerate(cases) if _is_history(c))
-    results, done = run_cases(cases + perturbed, history, progress)
+    results, done = run_cases(cases + perturbed + mdof_cases(record, building=OTHER_READING),
+                              history, progress)
     nominal = results.iloc[:len(cases)]
     mdof = nominal[nominal["building"] == "paper-4story"]
     table = tables(mdof)
     off = results.iloc[len(cases):]
-    runs = [off.iloc[k * len(mdof):(k + 1) * len(mdof)] for k in range(len(PERTURBED))]
-    return Reproduction(tables=table, spread=spread(table, runs),
+    runs = [off.iloc[k * len(mdof):(k + 1) * len(mdof)] for k in range(len(PERTURBED) + 1)]
+    return Reproduction(tables=table, spread=spread(table, runs[:-1]),
+                        other_reading=tables(runs[-1]),
                         spectra=spectra(nominal[nominal["T"].notna()]),
                         histories=histories(cases, done.histories),
                         record=record_info(done.records[0]),
@@ -242,10 +249,12 @@ def _peak(mdof: pd.DataFrame, IF, mu_d, model, mu_ratio, quantity) -> float:
     return float(value)
 
 
-def disagreements(table: pd.DataFrame, spread: pd.DataFrame,
-                  pct: float = LIST_PCT) -> pd.DataFrame:
-    """The cells more than pct % from the paper, with what is known about why."""
-    off = table[table["diff_pct"].abs() > pct].join(spread)
+def disagreements(result: Reproduction, pct: float = LIST_PCT) -> pd.DataFrame:
+    """The cells more than pct % from the paper, with the conditioning check's range, the
+    value under the other reading of the base mass, and what is known about why."""
+    table = result.tables
+    off = (table[table["diff_pct"].abs() > pct].join(result.spread)
+           .join(result.other_reading["computed"].rename("other_reading")))
     off["why"] = [_why(row, table) for row in off.itertuples()]
     return off
 
@@ -260,11 +269,17 @@ def _why(cell, table: pd.DataFrame) -> str:
     elif cell.low / (1 + LIST_PCT / 100) <= cell.published <= cell.high * (1 + LIST_PCT / 100):
         why = (f"ill-conditioned: 0.5 % on the record's scale or on mu_d moves it over "
                f"{cell.low:.4g}-{cell.high:.4g}, within {LIST_PCT:g} % of the published value")
+    elif _within(cell.other_reading, cell.published, LIST_PCT):
+        why = (f"the base mass: read as {OTHER_BASE_MASS:.1f} kg (the storeys' 350.2 kg as 75 % "
+               f"of it) instead of the stated 470 kg, it computes {cell.other_reading:.4g}, "
+               f"within {LIST_PCT:g} %")
     else:
         why = (f"not explained: 0.5 % on the record's scale or on mu_d moves it over "
-               f"{cell.low:.4g}-{cell.high:.4g} only; neither Newmark's method at the record "
-               "step, peaks at the samples, another El Centro digitisation, nor the variants of "
-               "damping, re-stick rule and Stribeck law tried reproduce it (issue 3)")
+               f"{cell.low:.4g}-{cell.high:.4g} only, and a base mass of "
+               f"{OTHER_BASE_MASS:.1f} kg gives {cell.other_reading:.4g}; neither Newmark's "
+               "method at the record step, peaks at the samples, another El Centro "
+               "digitisation, nor the variants of damping, re-stick rule, breakaway detection, "
+               "ground-motion interpolation and Stribeck law tried reproduce it (issue 3)")
     fm1 = _table1_diff(cell, table)
     if cell.table != 1 and abs(fm1) > 1.0:
         why += f"; FM1's {cell.quantity} here, the denominator, is {fm1:+.1f} % from Table 1"
@@ -273,6 +288,10 @@ def _why(cell, table: pd.DataFrame) -> str:
         why += (f"; by the scaling invariance this cell equals Table {twin.table} IF "
                 f"{twin.IF:g} (published {twin.published:.4g}, computed {twin.computed:.4g})")
     return why
+
+
+def _within(computed: float, published: float, pct: float) -> bool:
+    return abs(computed - published) <= pct / 100 * abs(published)
 
 
 def _table1_diff(cell, table: pd.DataFrame) -> float:
@@ -331,7 +350,7 @@ def write(result: Reproduction, out, picture: Path | None = None) -> list[Path]:
         paths.append(out / f"table{table}.csv")
         write_csv(rows, paths[-1])
     paths.append(out / "disagreements.csv")
-    write_csv(disagreements(result.tables, result.spread), paths[-1])
+    write_csv(disagreements(result), paths[-1])
     for name in ("spectra", "histories"):
         paths.append(out / f"{name}.csv")
         write_csv(getattr(result, name), paths[-1])
@@ -362,7 +381,7 @@ def _pages(result: Reproduction, picture: Path | None = None):
                             quantity)
     if picture is not None:
         yield _picture_page(picture)
-    off = disagreements(result.tables, result.spread)
+    off = disagreements(result)
     for start in range(0, max(len(off), 1), 12):
         yield _disagreement_page(off.iloc[start:start + 12], len(off))
 
@@ -380,6 +399,8 @@ def _title_page(result: Reproduction):
         f"assumed, first {r['duration']:g} s", *differs, "",
         f"intensity     IF = {', '.join(f'{x:g}' for x in IFS)} (scale on the record)",
         "MDOF          paper-4story: base 470 kg, 4 x 350.2 kg, 4 x 573.6 kN/m, 5 % in every mode",
+        f"              (and again with a base of {OTHER_BASE_MASS:.1f} kg, the text's other reading:"
+        " 350.2 kg = 75 % of it)",
         f"              mu_d = {', '.join(f'{x:g}' for x in MU_DS)}; FM1; FM2 and FM3 at "
         "mu_s/mu_d = 1.5, 2.0, 2.5",
         f"              with v_s = {', '.join(f'{V_S[x]:g}' for x in MU_RATIOS)} m/s, "

@@ -15,6 +15,7 @@ import pandas as pd
 import pytest
 
 from analysis import paper
+from analysis.buildings import load_building
 from analysis.cli import main
 from analysis.records import Record
 
@@ -52,6 +53,8 @@ def test_it_writes_every_file_with_the_documented_columns(report):
                  "histories"):
         assert (out / f"{name}.csv").stat().st_size > 0
     assert list(tables.columns) == list(paper.TABLE_COLUMNS)
+    off = pd.read_csv(out / "disagreements.csv")
+    assert list(off.columns) == [*paper.TABLE_COLUMNS, "low", "high", "other_reading", "why"]
     # Table 1: 27 cells; Tables 2-4: 3 IF x (FM1, FM2, FM3: 9 cells; fixed: 6) x 3 = 297
     assert (tables["table"] == 1).sum() == 27 and (tables["table"] > 1).sum() == 297
     spectra = pd.read_csv(out / "spectra.csv")
@@ -83,9 +86,11 @@ def test_table1_is_within_1_percent_of_the_paper(report):
 
 @pytest.mark.xfail(strict=True, reason="151 of 162 ratio cells (93.2 %) are within 3 %. Of "
                    "the 11 outside, 3 (Table 4 IF 2.0 FM3 2.5) are ill-conditioned: 0.5 % on "
-                   "the scale or mu_d reaches the published value (disagreements.csv). The "
-                   "other 8 (Table 2 IF 2.0 FD, FM2 2.5 BD in Tables 3 and 4, Table 3 FM3 2.5 "
-                   "BD) are not explained by any variant tried (issue 3)")
+                   "the scale or mu_d reaches the published value (disagreements.csv); 1 "
+                   "(Table 3 IF 1.0 FM3 2.5 BD) is within 3 % with the base mass read as "
+                   "350.2 / 0.75 kg (153/162 then). The other 7 (Table 2 IF 2.0 FD, FM2 2.5 BD "
+                   "in Tables 3 and 4) are not explained by any of the ~30 variants tried "
+                   "(issue 3)")
 def test_95_percent_of_the_ratio_cells_are_within_3_percent_of_the_paper(report):
     ratios = report[2].query("table > 1 and model in ['FM2', 'FM3']")
     assert len(ratios) == 162
@@ -125,6 +130,24 @@ def test_the_disagreements_name_both_values_and_a_reason(report):
     near = (off["published"] >= off["low"] / 1.03) & (off["published"] <= off["high"] * 1.03)
     friction = off["model"].isin(["FM2", "FM3"])
     assert (off.loc[friction, "why"].str.startswith("ill-conditioned") == near[friction]).all()
+    # The others are put down to the base mass exactly when its other reading (350.2 kg as
+    # 75 % of it) computes within 3 % of the published value.
+    rest = friction & ~near
+    mass = (off["other_reading"] - off["published"]).abs() <= 0.03 * off["published"]
+    assert (off.loc[rest, "why"].str.startswith("the base mass") == mass[rest]).all()
+    assert (off.loc[rest & ~mass, "why"].str.startswith("not explained")).all()
+
+
+def test_the_other_reading_of_the_base_mass_changes_the_base_mass_only(report):
+    """466.9 kg instead of 470 kg moves the peaks a little; it is printed as a second count."""
+    assert "with the base mass read as 466.9 kg" in report[1]
+    off = report[3]
+    assert (off["other_reading"] != off["computed"]).all()
+    assert ((off["other_reading"] / off["computed"] - 1).abs() < 0.1).all()
+    other, stated = load_building(paper.OTHER_READING), load_building("paper-4story")
+    assert other.base_mass == pytest.approx(350.2 / 0.75) and stated.base_mass == 470.0
+    assert (other.masses, other.stiffnesses, other.damping_ratio) == (
+        stated.masses, stated.stiffnesses, stated.damping_ratio)
 
 
 def test_without_a_record_it_says_which_one_it_needs_and_exits_2(capsys):
