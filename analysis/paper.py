@@ -35,6 +35,13 @@ PERIODS = np.geomspace(0.03, 2.0, 64)           # s, fixed-base periods of the S
 MODELS = ("FM1", "FM2", "FM3")
 PEAK_OF = {"BD": "base_disp_max", "FD": "top_disp_max", "FA": "top_acc_max"}
 MARK_PCT, LIST_PCT = 2.0, 3.0   # differences marked in the tables; listed on the last page
+# What was tried against the whole of Tables 1-4 to explain the cells that are off (issue 3):
+# each fixed a few cells and broke more, or none.
+VARIANTS_TRIED = ("Newmark's method at steps of 0.02-0.001 s, peaks at the record's samples "
+                  "only, other El Centro digitisations, Rayleigh or slip-phase damping, "
+                  "re-stick and breakaway rules, breakaway found at step ends only, a "
+                  "zero-order hold of the record, an explicit Stribeck force, other delta and "
+                  "v_s, the whole record, the normal force of the base alone")
 TABLE_COLUMNS = ("table", "IF", "mu_d", "model", "mu_ratio", "quantity", "computed",
                  "published", "diff_pct")
 # The conditioning check: every MDOF case again with the record's scale or mu_d (and mu_s with
@@ -275,11 +282,9 @@ def _why(cell, table: pd.DataFrame) -> str:
                f"within {LIST_PCT:g} %")
     else:
         why = (f"not explained: 0.5 % on the record's scale or on mu_d moves it over "
-               f"{cell.low:.4g}-{cell.high:.4g} only, and a base mass of "
-               f"{OTHER_BASE_MASS:.1f} kg gives {cell.other_reading:.4g}; neither Newmark's "
-               "method at the record step, peaks at the samples, another El Centro "
-               "digitisation, nor the variants of damping, re-stick rule, breakaway detection, "
-               "ground-motion interpolation and Stribeck law tried reproduce it (issue 3)")
+               f"{cell.low:.4g}-{cell.high:.4g} only, a base mass of {OTHER_BASE_MASS:.1f} kg "
+               f"gives {cell.other_reading:.4g}, and none of the variants tried (paper.pdf lists "
+               "them) reaches it")
     fm1 = _table1_diff(cell, table)
     if cell.table != 1 and abs(fm1) > 1.0:
         why += f"; FM1's {cell.quantity} here, the denominator, is {fm1:+.1f} % from Table 1"
@@ -490,7 +495,8 @@ def _picture_page(picture: Path):
 
 def _disagreement_page(off: pd.DataFrame, total: int):
     import textwrap
-    lines = [f"{total} cells differ from the paper by more than {LIST_PCT:g} %.", ""]
+    lines = [f"{total} cells differ from the paper by more than {LIST_PCT:g} %. The variants "
+             "tried on the whole table:", *textwrap.wrap(VARIANTS_TRIED + ".", 120), ""]
     for c in off.itertuples():
         ratio = "" if math.isnan(c.mu_ratio) else f" mu_s/mu_d {c.mu_ratio:g}"
         lines.append(f"Table {c.table}, IF {c.IF:g}, mu_d {c.mu_d:g}, {c.model}{ratio}, "
