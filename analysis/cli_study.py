@@ -5,6 +5,8 @@ import argparse
 import sys
 from pathlib import Path
 
+import pandas as pd
+
 from . import rerun_log, study_report
 from .errors import InputError
 from .study import Study, building_of, load_study
@@ -92,11 +94,19 @@ def _recording(study: Study, results, agg, path: str, sims: list[int] | None) ->
     chosen = ({f"sim-{s}": s for s in sims} if sims else chosen_runs(study, results))
     runs_history = histories(study, results, list(chosen.values()))
     building = building_of(study)
-    runs = [rerun_log.logged_run(id, results.iloc[sim], building, runs_history[sim])
+    runs = [rerun_log.logged_run(id, _as_run(results.iloc[sim]), building, runs_history[sim])
             for id, sim in chosen.items()]
     scatter = results[["model", "level", *study.quantities]].rename(columns={"level": "im"})
     view = rerun_log.StudyView(scatter, study_report.curves(study, agg))
     return rerun_log.write_recording(path, runs, study=view)
+
+
+def _as_run(row: pd.Series) -> pd.Series:
+    """A results row as a run's properties: the record by its name, as `stickslip run` logs
+    it (a property keeps one type across recordings), and its number in the study."""
+    run = row.drop("record_name").astype(object)
+    run["record"], run["record_index"] = row["record_name"], row["record"]
+    return run
 
 
 def _rates(run: StudyRun) -> str:

@@ -258,14 +258,16 @@ def bca_interval(boot, estimate: float, jackknife, confidence: float = CONFIDENC
     The percentile interval taken at the levels Phi(z0 + (z0 + z_alpha) / (1 - a (z0 + z_alpha)))
     instead of alpha: z0 = Phi^-1(share of replicates below the estimate) corrects the median
     bias, a = sum d^3 / (6 (sum d^2)^1.5), d = mean(jackknife) - jackknife, the skewness.
-    With z0 = a = 0 it is the percentile interval.
+    With z0 = a = 0 it is the percentile interval; a = 0 too where no jackknife value
+    could be fitted (a few records, each needed for the fit).
     """
     boot = np.asarray(boot, dtype=float)
     below = (np.count_nonzero(boot < estimate) + 0.5 * np.count_nonzero(boot == estimate)) / len(boot)
     z0 = special.ndtri(np.clip(below, 0.5 / len(boot), 1 - 0.5 / len(boot)))  # finite if all on one side
-    d = np.mean(jackknife) - np.asarray(jackknife, dtype=float)
+    jackknife = np.asarray(jackknife, dtype=float)
+    d = jackknife.mean() - jackknife if len(jackknife) else jackknife
     spread = np.sum(d * d)
-    a = np.sum(d ** 3) / (6 * spread ** 1.5) if spread > 0 else 0.0
+    a = np.sum(d ** 3) / (6 * spread ** 1.5) if spread > 0 else 0.0  # no skewness seen: none
     z_alpha = special.ndtri(np.array([1 - confidence, 1 + confidence]) / 2)
     levels = special.ndtr(z0 + (z0 + z_alpha) / (1 - a * (z0 + z_alpha)))
     return np.percentile(boot, 100 * levels)

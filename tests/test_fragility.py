@@ -169,6 +169,8 @@ def test_bca_interval_without_bias_or_skew_is_the_percentile_interval():
     boot = np.concatenate([-np.arange(1.0, 501), np.arange(1.0, 501)])  # symmetric about 0
     jackknife = [-1.0, 1.0, -2.0, 2.0]
     np.testing.assert_allclose(bca_interval(boot, 0.0, jackknife), np.percentile(boot, [5, 95]))
+    # no jackknife value (no refit without one of the records succeeded): no acceleration
+    np.testing.assert_allclose(bca_interval(boot, 0.0, []), np.percentile(boot, [5, 95]))
 
 
 def test_every_curve_is_bootstrapped_on_the_same_record_resamples():
