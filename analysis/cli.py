@@ -139,8 +139,8 @@ def _parser() -> argparse.ArgumentParser:
 def _add_case_flags(parser: argparse.ArgumentParser) -> None:
     d = SimulationParams()
     add = parser.add_argument
-    add("--building", default=d.building, help="preset (paper-4story, paper-sdof:T=0.5, "
-        "rigid-block[:m=1000]) or building TOML file (default %(default)s)")
+    add("--building", default=d.building, help="preset (paper-4story[:m_b=470], "
+        "paper-sdof:T=0.5, rigid-block[:m=1000]) or building TOML file (default %(default)s)")
     add("--record", help="record file path, or a record name looked up in STICKSLIP_RECORDS "
         "then records/ (required)")
     add("--dt", type=float, help="time step (s) for record files that state none")
