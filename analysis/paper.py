@@ -132,9 +132,10 @@ def reproduce(record: str = PAPER_RECORD, periods=PERIODS,
     mdof = nominal[nominal["building"] == "paper-4story"]
     table = tables(mdof)
     off = results.iloc[len(cases):]
-    runs = [off.iloc[k * len(mdof):(k + 1) * len(mdof)] for k in range(len(PERTURBED) + 1)]
-    return Reproduction(tables=table, spread=spread(table, runs[:-1]),
-                        other_reading=tables(runs[-1]),
+    *perturbed_runs, other_run = [off.iloc[k * len(mdof):(k + 1) * len(mdof)]
+                                  for k in range(len(PERTURBED) + 1)]
+    return Reproduction(tables=table, spread=spread(table, perturbed_runs),
+                        other_reading=tables(other_run),
                         spectra=spectra(nominal[nominal["T"].notna()]),
                         histories=histories(cases, done.histories),
                         record=record_info(done.records[0]),
@@ -262,11 +263,12 @@ def disagreements(result: Reproduction, pct: float = LIST_PCT) -> pd.DataFrame:
     table = result.tables
     off = (table[table["diff_pct"].abs() > pct].join(result.spread)
            .join(result.other_reading["computed"].rename("other_reading")))
-    off["why"] = [_why(row, table) for row in off.itertuples()]
+    other_diff = result.other_reading["diff_pct"]
+    off["why"] = [_why(row, table, other_diff[row.Index]) for row in off.itertuples()]
     return off
 
 
-def _why(cell, table: pd.DataFrame) -> str:
+def _why(cell, table: pd.DataFrame, other_diff_pct: float) -> str:
     ratio = None if math.isnan(cell.mu_ratio) else cell.mu_ratio
     known = KNOWN.get((cell.table, cell.IF, cell.mu_d, cell.model, ratio, cell.quantity))
     if known:
@@ -276,7 +278,7 @@ def _why(cell, table: pd.DataFrame) -> str:
     elif cell.low / (1 + LIST_PCT / 100) <= cell.published <= cell.high * (1 + LIST_PCT / 100):
         why = (f"ill-conditioned: 0.5 % on the record's scale or on mu_d moves it over "
                f"{cell.low:.4g}-{cell.high:.4g}, within {LIST_PCT:g} % of the published value")
-    elif _within(cell.other_reading, cell.published, LIST_PCT):
+    elif abs(other_diff_pct) <= LIST_PCT:
         why = (f"the base mass: read as {OTHER_BASE_MASS:.1f} kg (the storeys' 350.2 kg as 75 % "
                f"of it) instead of the stated 470 kg, it computes {cell.other_reading:.4g}, "
                f"within {LIST_PCT:g} %")
@@ -293,10 +295,6 @@ def _why(cell, table: pd.DataFrame) -> str:
         why += (f"; by the scaling invariance this cell equals Table {twin.table} IF "
                 f"{twin.IF:g} (published {twin.published:.4g}, computed {twin.computed:.4g})")
     return why
-
-
-def _within(computed: float, published: float, pct: float) -> bool:
-    return abs(computed - published) <= pct / 100 * abs(published)
 
 
 def _table1_diff(cell, table: pd.DataFrame) -> float:
