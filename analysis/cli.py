@@ -26,13 +26,15 @@ import pandas as pd  # noqa: E402
 from kernels.batch import DEFAULT_SEGMENT  # noqa: E402
 from kernels.engine import ensure_taichi  # noqa: E402
 
-from . import cli_study, paper, rerun_log  # noqa: E402
+from . import rerun_log  # noqa: E402
 from .errors import InputError  # noqa: E402
-from .records import find_record  # noqa: E402
+from .files import check_folder, write_csv  # noqa: E402
+from .motions.records import find_record  # noqa: E402
+from .paper import reproduce as paper  # noqa: E402
+from .study import cli as cli_study  # noqa: E402
 from .runs import (  # noqa: E402
     BENCH_BUILDING, BENCH_DURATION, BENCH_RECORD, CASE_COLUMNS, LaunchReport, SimulationParams,
-    SingleRun, benchmark, blame, check_folder, parse_cases, read_cases, run_single, simulate,
-    write_csv)
+    SingleRun, benchmark, blame, parse_cases, read_cases, run_single, simulate)
 
 # (column, label, unit) of the single-run table
 PEAK_LINES = (

@@ -32,7 +32,7 @@ import rerun.blueprint as rrb
 
 from .buildings import G, Building
 from .errors import InputError
-from .runs import write_atomically
+from .files import write_atomically
 
 TIMELINE = "time"
 RUNS_PER_TAB = 3          # runs side by side in one tab of the blueprint

@@ -10,8 +10,6 @@ from __future__ import annotations
 import dataclasses
 import math
 import numbers
-import os
-import tempfile
 import time
 import warnings
 from contextlib import contextmanager
@@ -29,7 +27,7 @@ from kernels.modal import phase_systems
 
 from .buildings import G, Building, load_building
 from .errors import InputError
-from .records import G_STANDARD, Record, find_record, read_record
+from .motions.records import G_STANDARD, Record, find_record, read_record
 from .reference import reference_response
 
 PEAK_COLUMNS = ("base_disp_max", "top_disp_max", "top_acc_max", "drift_max",
@@ -312,37 +310,6 @@ def _case(params: SimulationParams, record: Record) -> dict:
     case = asdict(params)
     case.update(dt=record.dt, units=record.units, duration=record.duration)
     return {**case, "pga_g": params.scale * record.pga / G_STANDARD}
-
-
-# --- writing ---------------------------------------------------------------------------------
-
-def check_folder(path) -> Path:
-    """The path, once its folder is known to exist (checked before a long run, not after)."""
-    path = Path(path)
-    if not path.parent.is_dir():
-        raise InputError(f"cannot write: the folder {str(path.parent)!r} does not exist",
-                         source=str(path))
-    return path
-
-
-def write_atomically(path, write: Callable[[Path], None]) -> None:
-    """write(temporary path) in the target's folder, then rename onto the target.
-
-    An interrupted run never leaves a half-written file under the target's name.
-    """
-    path = check_folder(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        write(Path(tmp))
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-def write_csv(table: pd.DataFrame, path) -> None:
-    write_atomically(path, lambda tmp: table.to_csv(tmp, index=False))
 
 
 # --- benchmark -------------------------------------------------------------------------------

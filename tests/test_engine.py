@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from analysis.buildings import Building, G, paper_4story, paper_sdof, rigid_block
-from analysis.records import load_record
+from analysis.motions.records import load_record
 from analysis.reference import reference_response
 from kernels.batch import Batch, PackedRecords, run_batch
 from kernels.engine import simulate_kernel

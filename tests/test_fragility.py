@@ -8,7 +8,7 @@ import pytest
 from scipy import stats
 
 from analysis.errors import InputError
-from analysis.fragility import bca_interval, curve, exceedance, fit_lognormal, fit_table, stripe_counts
+from analysis.study.fragility import bca_interval, curve, exceedance, fit_lognormal, fit_table, stripe_counts
 
 THETA, BETA = 0.6, 0.4  # g
 LEVELS = THETA * np.exp(BETA * np.linspace(-2, 2, 10))  # stripes from p = 0.02 to 0.98

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from analysis import intensity
+from analysis.motions import intensity
 from analysis.errors import InputError
-from analysis.records import G_STANDARD, Record, read_record
-from analysis.suites import fema_p695
+from analysis.motions.records import G_STANDARD, Record, read_record
+from analysis.motions.suites import fema_p695
 
 
 def harmonic(amplitude, period, cycles, steps_per_cycle=200):

@@ -14,10 +14,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from analysis import paper
+from analysis.paper import reproduce as paper
 from analysis.buildings import load_building
 from analysis.cli import main
-from analysis.records import Record
+from analysis.motions.records import Record
 
 # Cells outside the tolerance, each with what is known about why (not skipped: asserted).
 TABLE1_OFF = {

@@ -10,9 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from analysis import records
+from analysis.motions import records
 from analysis.errors import InputError
-from analysis.records import G_STANDARD, Record, find_record, load_record, read_record
+from analysis.motions.records import G_STANDARD, Record, find_record, load_record, read_record
 
 
 @pytest.fixture

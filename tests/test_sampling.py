@@ -8,7 +8,7 @@ import pytest
 from scipy import stats
 
 from analysis.errors import InputError
-from analysis.sampling import Distribution, sample
+from analysis.study.sampling import Distribution, sample
 
 SOURCE = "study.toml: [friction.mu_d]"
 N = 2000

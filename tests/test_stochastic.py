@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from scipy import integrate
 
-from analysis import intensity
+from analysis.motions import intensity
 from analysis.errors import InputError
-from analysis.records import G_STANDARD, Record
-from analysis.stochastic import RezaeianDK, generate
+from analysis.motions.records import G_STANDARD, Record
+from analysis.motions.stochastic import RezaeianDK, generate
 
 COUNT = 200  # records per sample: standard errors of the means about 0.5 %
 

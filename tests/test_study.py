@@ -11,8 +11,8 @@ import pytest
 from analysis.cli import main
 from analysis.errors import InputError
 from analysis.runs import PEAK_COLUMNS, SimulationParams, simulate
-from analysis.study import load_study, load_records, plan
-from analysis.study_run import Progress, run_study
+from analysis.study.config import load_study, load_records, plan
+from analysis.study.run import Progress, run_study
 
 FIXED = """
 name = "fixed"
@@ -238,7 +238,7 @@ def test_study_recording_holds_the_chosen_runs(tmp_path, random_study):
     the median base displacement of each model at the highest level, run again to the same
     peaks."""
     from analysis.rerun_log import read_recording
-    from analysis.study_run import chosen_runs
+    from analysis.study.run import chosen_runs
     out, rrd = tmp_path / "out", tmp_path / "study.rrd"
     assert main(["study", str(random_study), "--out", str(out), "--rerun", str(rrd)]) == 0
     results = pd.read_parquet(out / "results.parquet")

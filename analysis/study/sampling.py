@@ -15,7 +15,7 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from .errors import InputError
+from ..errors import InputError
 
 # The parameters of each kind, in the order Distribution.params holds them.
 PARAMETERS = {

@@ -7,11 +7,12 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from . import aggregate, pdf
+from .. import pdf
+from ..files import write_atomically, write_csv
+from ..pdf import COLOURS
+from . import aggregate
 from . import fragility as fr
-from .pdf import COLOURS
-from .runs import write_atomically, write_csv
-from .study import BASELINE, DRIFT_RATIO, MEASURES, Study
+from .config import BASELINE, DRIFT_RATIO, MEASURES, Study
 
 FILES = ("summary", "ratios", "fragility", "sensitivity")
 LABELS = {"base_disp_max": "peak base displacement (m)",

@@ -2,7 +2,7 @@
 
 The 4-storey building (Tables 1-4, Figures 6-8) runs in one engine launch; the SDOF spectra
 (Figures 4-5) in one launch per fixed-base period (all share the one 1-storey kernel).
-Published numbers are in paper_data.py.
+Published numbers are in published.py.
 """
 from __future__ import annotations
 
@@ -17,11 +17,12 @@ import pandas as pd
 
 from kernels.batch import DEFAULT_SEGMENT
 
-from . import pdf
-from .paper_data import KNOWN, MU_RATIOS, QUANTITIES, RATIOS, TABLE1, TABLE_MU_D, V_S
-from .pdf import COLOURS
-from .records import G_STANDARD
-from .runs import LaunchReport, SimulationParams, simulate, write_atomically, write_csv
+from .. import pdf
+from ..files import write_atomically, write_csv
+from ..motions.records import G_STANDARD
+from ..pdf import COLOURS
+from ..runs import LaunchReport, SimulationParams, simulate
+from .published import KNOWN, MU_RATIOS, QUANTITIES, RATIOS, TABLE1, TABLE_MU_D, V_S
 
 PAPER_RECORD = "elcentro_1940_s00e"
 PAPER_PGA_G = 0.348

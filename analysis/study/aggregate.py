@@ -11,7 +11,7 @@ import numpy as np
 import pandas as pd
 
 from . import fragility as fr
-from .study import BASELINE, Study
+from .config import BASELINE, Study
 
 PAIR = ["record", "level", "sample"]  # what one friction sample of one record at one level is
 PERCENTILES = (16, 50, 84)

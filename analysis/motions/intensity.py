@@ -13,7 +13,7 @@ import math
 import numpy as np
 from scipy import integrate, signal
 
-from .errors import InputError
+from ..errors import InputError
 from .records import G_STANDARD, Record, _require_positive
 
 MEASURE_UNITS = {"scale": "factor", "pga": "g", "pgv": "m/s", "sa": "g"}

@@ -8,7 +8,7 @@ from __future__ import annotations
 import math
 from typing import Any, Callable
 
-from .errors import InputError
+from ..errors import InputError
 
 try:
     import tomllib

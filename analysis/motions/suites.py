@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from functools import lru_cache
 
-from .errors import InputError
+from ..errors import InputError
 from .records import G_STANDARD, Record
 
 # Set name -> the package's subsets it holds, and the prefix of its record names. The

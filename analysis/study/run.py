@@ -24,11 +24,11 @@ from kernels.batch import Batch, PackedRecords, run_batch
 from kernels.friction import MODELS
 from kernels.modal import phase_systems
 
-from .buildings import G
-from .errors import InputError
-from .records import G_STANDARD
-from .runs import write_atomically
-from .study import (DRIFT_RATIO, PEAKS, Study, building_of, describe, load_records, parse_study,
+from ..buildings import G
+from ..errors import InputError
+from ..files import write_atomically
+from ..motions.records import G_STANDARD
+from .config import (DRIFT_RATIO, PEAKS, Study, building_of, describe, load_records, parse_study,
                     plan)
 
 DEFAULT_CHUNK = 20_000  # simulations per launch: large enough to keep both cores busy

@@ -31,7 +31,7 @@ import numpy as np
 import pandas as pd
 from scipy import optimize, special
 
-from .errors import InputError
+from ..errors import InputError
 
 CONFIDENCE = 0.90  # of the bootstrap intervals: 5 % to 95 %
 _LN_SQRT_2PI = 0.5 * math.log(2 * math.pi)

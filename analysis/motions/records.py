@@ -15,11 +15,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError
+from ..errors import InputError
 
 G_STANDARD = 9.80665  # m/s^2 per g, for unit conversion of records
 
-PROJECT_RECORDS = Path(__file__).resolve().parent.parent / "records"
+PROJECT_RECORDS = Path(__file__).resolve().parents[2] / "records"
 
 # Accepted spellings (lower case) -> the canonical units a Record reports.
 _UNIT_SPELLINGS = {

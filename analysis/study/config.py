@@ -15,13 +15,13 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from . import intensity as im
-from .buildings import Building, load_building
-from .errors import InputError
-from .records import Record, find_record, read_record
+from ..buildings import Building, load_building
+from ..errors import InputError
+from ..motions import intensity as im
+from ..motions.records import Record, find_record, read_record
+from ..motions.stochastic import RezaeianDK, generate
+from ..motions.suites import fema_p695
 from .sampling import Distribution, sample
-from .stochastic import RezaeianDK, generate
-from .suites import fema_p695
 from .toml_table import Table, load_toml, non_negative, one_of, positive
 
 MODELS = ("FM1", "FM2", "FM3")

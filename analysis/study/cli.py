@@ -7,10 +7,11 @@ from pathlib import Path
 
 import pandas as pd
 
-from . import rerun_log, study_report
-from .errors import InputError
-from .study import Study, building_of, load_study
-from .study_run import (DEFAULT_CHUNK, Progress, StudyRun, chosen_runs, histories, load_results,
+from .. import rerun_log
+from ..errors import InputError
+from . import report as study_report
+from .config import Study, building_of, load_study
+from .run import (DEFAULT_CHUNK, Progress, StudyRun, chosen_runs, histories, load_results,
                         run_study)
 
 

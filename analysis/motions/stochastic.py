@@ -31,7 +31,7 @@ from functools import cached_property
 import numpy as np
 from scipy import optimize, signal, special
 
-from .errors import InputError
+from ..errors import InputError
 from .records import G_STANDARD, Record, _require_positive
 
 _SOURCE = "stochastic model (Rezaeian & Der Kiureghian)"
