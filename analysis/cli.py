@@ -29,7 +29,7 @@ from kernels.engine import ensure_taichi  # noqa: E402
 from . import rerun_log  # noqa: E402
 from .errors import InputError  # noqa: E402
 from .files import check_folder, write_csv  # noqa: E402
-from .motions.records import find_record  # noqa: E402
+from .motions.records import G_STANDARD, PLAUSIBLE_PGA_G, find_record  # noqa: E402
 from .paper import reproduce as paper  # noqa: E402
 from .study import cli as cli_study  # noqa: E402
 from .runs import (  # noqa: E402
@@ -81,6 +81,9 @@ def _parser() -> argparse.ArgumentParser:
         "file whose columns are named like the flags; missing columns and empty cells take "
         "the flags' values.")
     _add_case_flags(run)
+    run.add_argument("--accept-high-pga", action="store_true",
+                     help=f"run a record whose PGA is above {PLAUSIBLE_PGA_G:g} g (a shake-table "
+                     "signal; refused otherwise as a wrong unit or layout); needs --units")
     run.add_argument("--cases", metavar="FILE.csv", help="run every row of this CSV file")
     run.add_argument("--out", metavar="RESULTS.csv", help="where --cases writes its results")
     run.add_argument("--history", metavar="FILE.csv",
@@ -145,8 +148,13 @@ def _add_case_flags(parser: argparse.ArgumentParser) -> None:
         "paper-sdof:T=0.5, rigid-block[:m=1000]) or building TOML file (default %(default)s)")
     add("--record", help="record file path, or a record name looked up in STICKSLIP_RECORDS "
         "then records/ (required)")
-    add("--dt", type=float, help="time step (s) for record files that state none")
-    add("--units", help="record units for files that state none: g, cm/s^2 or m/s^2")
+    add("--dt", type=float, help="time step (s) of a record file that states none (one that "
+        "differs from the file's is refused)")
+    add("--units", help="units of a record file that states none: g, cm/s^2 or m/s^2 (units "
+        "that differ from the file's are refused)")
+    add("--channel", type=_count(1), metavar="N", help="channel of a multi-channel record file, "
+        "or column of a table, from 1 (also --record FILE#N; default: the first channel, or "
+        "the table's acceleration column)")
     add("--scale", type=float, default=d.scale, help="factor on the record (default %(default)s)")
     add("--duration", type=float, help="seconds of the record to run (default: all of it)")
     add("--model", default=d.model, help="FM1, FM2, FM3 or fixed (default %(default)s)")
@@ -174,6 +182,7 @@ def _count(least: int):
 
 def _run(args) -> None:
     params = SimulationParams(**{field: getattr(args, field) for field in CASE_COLUMNS})
+    accept = args.accept_high_pga
     if args.rerun is not None:
         check_folder(args.rerun)
     if args.cases is None:
@@ -182,20 +191,20 @@ def _run(args) -> None:
                              source="--out")
         if args.rerun_cases is not None:
             raise InputError("--rerun-cases is for --cases", source="--rerun-cases")
-        _run_single(params, args.history, args.rerun)
+        _run_single(params, args.history, args.rerun, accept)
     elif args.out is None:
         raise InputError(f"--cases {args.cases} needs --out RESULTS.csv", source="--out")
     elif args.history is not None:
         raise InputError("--history is for a single run, not --cases", source="--history")
     else:
-        _run_cases(args.cases, args.out, params, args.rerun, args.rerun_cases)
+        _run_cases(args.cases, args.out, params, args.rerun, args.rerun_cases, accept)
 
 
 def _run_single(params: SimulationParams, history_path: str | None,
-                rerun_path: str | None = None) -> None:
+                rerun_path: str | None = None, accept_high_pga: bool = False) -> None:
     if history_path is not None:
         check_folder(history_path)
-    run = run_single(params)
+    run = run_single(params, accept_high_pga)
     print(_what_ran(run))
     for column, label, unit in PEAK_LINES:
         print(f"  {label:<42} {_value(run.row[column], unit)}".rstrip())
@@ -210,9 +219,12 @@ def _run_single(params: SimulationParams, history_path: str | None,
 
 def _what_ran(run: SingleRun) -> str:
     p, r, b = run.params, run.record, run.building
-    return (f"{b.name} ({_count_of(b.n, 'storey')}) on {r.name} (dt {r.dt:g} s, units {r.units} assumed, "
-            f"PGA {run.row['pga_g']:.3f} g at scale {p.scale:g}), {r.duration:g} s, "
-            f"{_model_text(p)}")
+    record = " ".join(filter(None, (r.name, r.channel)))
+    whole = ("" if r.whole_pga is None else
+             f", whole record PGA {p.scale * r.record_pga / G_STANDARD:.6g} g")
+    return (f"{b.name} ({_count_of(b.n, 'storey')}) on {record} (dt {r.dt:g} s, units {r.units} "
+            f"assumed, PGA {run.row['pga_g']:.6g} g at scale {p.scale:g}{whole}), "
+            f"{r.duration:g} s, {_model_text(p)}")
 
 
 def _model_text(p: SimulationParams) -> str:
@@ -234,7 +246,8 @@ def _value(x, unit: str) -> str:
 
 
 def _run_cases(cases_path: str, out: str, defaults: SimulationParams,
-               rerun_path: str | None = None, rerun_rows: list[int] | None = None) -> None:
+               rerun_path: str | None = None, rerun_rows: list[int] | None = None,
+               accept_high_pga: bool = False) -> None:
     check_folder(out)
     start = time.perf_counter()
     launches: list[LaunchReport] = []
@@ -248,7 +261,8 @@ def _run_cases(cases_path: str, out: str, defaults: SimulationParams,
 
     params, wheres = parse_cases(read_cases(cases_path), source=cases_path, defaults=defaults)
     recorded = _recorded_rows(rerun_path, rerun_rows, len(params))
-    done = simulate(params, wheres=wheres, history=recorded, progress=report)
+    done = simulate(params, wheres=wheres, history=recorded, progress=report,
+                    accept_high_pga=accept_high_pga)
     table = done.table
     write_csv(table, out)
     if rerun_path is not None:

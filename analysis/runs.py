@@ -27,7 +27,7 @@ from kernels.modal import phase_systems
 
 from .buildings import G, Building, load_building
 from .errors import InputError
-from .motions.records import G_STANDARD, Record, find_record, read_record
+from .motions.records import G_STANDARD, Record, find_record, read_record, split_channel
 from .reference import reference_response
 
 PEAK_COLUMNS = ("base_disp_max", "top_disp_max", "top_acc_max", "drift_max",
@@ -60,6 +60,7 @@ class SimulationParams:
     delta: float = 1.0              # FM3 only
     dt: float | None = None         # s, for record files that state none
     units: str | None = None        # for record files that state none
+    channel: int | None = None      # channel (or table column) of the record file, from 1
 
     def validated(self, where: Where = flag) -> SimulationParams:
         """A copy with the model's canonical name and mu_s resolved; InputError on a bad field."""
@@ -71,7 +72,8 @@ class SimulationParams:
             raise InputError("no record given; name one (--record, or a cases file's record "
                              "column) by a file path, or by the name of a record in a folder "
                              "of STICKSLIP_RECORDS or in records/", source=where("record"))
-        params = replace(self, model=model, mu_s=self.mu_d if model == "FM1" else self.mu_s)
+        params = replace(self, model=model, mu_s=self.mu_d if model == "FM1" else self.mu_s,
+                         **_record_and_channel(self.record, self.channel, where))
         if model in ("FM2", "FM3") and params.mu_s is None:
             raise InputError(f"mu_s is needed for {model} (the paper takes mu_s = 2 mu_d)",
                              source=where("mu_s"))
@@ -82,6 +84,18 @@ class SimulationParams:
             raise InputError(f"mu_s = {params.mu_s!r} must be >= mu_d = {params.mu_d!r} "
                              f"for {model}", source=where("mu_s"))
         return params
+
+
+def _record_and_channel(record: str, channel, where: Where) -> dict:
+    """The record spec without a '#N' suffix, and the channel it or the channel field names."""
+    if channel is not None and not (isinstance(channel, numbers.Real)
+                                    and not isinstance(channel, bool)
+                                    and float(channel).is_integer() and channel >= 1):
+        raise InputError(f"channel = {channel!r} must be a whole number >= 1",
+                         source=where("channel"))
+    with blame(where("record"), "record"):
+        record, channel = split_channel(record, None if channel is None else int(channel))
+    return {"record": record, "channel": channel}
 
 
 CASE_COLUMNS = tuple(f.name for f in fields(SimulationParams))
@@ -195,12 +209,14 @@ class Simulated:
 
 def simulate(cases: list[SimulationParams], *, wheres: list[Where] | None = None,
              history: tuple[int, ...] = (),
-             progress: Callable[[LaunchReport], None] | None = None) -> Simulated:
+             progress: Callable[[LaunchReport], None] | None = None,
+             accept_high_pga: bool = False) -> Simulated:
     """Run validated cases, one launch per distinct building; rows stay in input order.
 
     wheres[i] names case i's fields in loading errors (a missing record, an unknown building).
+    accept_high_pga: run records above PLAUSIBLE_PGA_G whose units the case states.
     """
-    launches = _plan(cases, wheres or [flag] * len(cases))
+    launches = _plan(cases, wheres or [flag] * len(cases), accept_high_pga)
     buildings, records = [None] * len(cases), [None] * len(cases)
     peaks, histories = [], {}
     for index, launch in enumerate(launches, 1):
@@ -233,10 +249,12 @@ def _warn_anomalies(anomalies: np.ndarray, launch: _Launch) -> None:
 
 
 def run_cases(cases: pd.DataFrame, *, source: str, defaults: SimulationParams = _DEFAULTS,
-              progress: Callable[[LaunchReport], None] | None = None) -> pd.DataFrame:
+              progress: Callable[[LaunchReport], None] | None = None,
+              accept_high_pga: bool = False) -> pd.DataFrame:
     """A cases table -> its results table: the resolved case columns, pga_g, then PEAK_COLUMNS."""
     params, wheres = parse_cases(cases, source=source, defaults=defaults)
-    return simulate(params, wheres=wheres, progress=progress).table
+    return simulate(params, wheres=wheres, progress=progress,
+                    accept_high_pga=accept_high_pga).table
 
 
 @dataclass(frozen=True)
@@ -248,15 +266,16 @@ class SingleRun:
     history: dict[str, np.ndarray]
 
 
-def run_single(params: SimulationParams) -> SingleRun:
+def run_single(params: SimulationParams, accept_high_pga: bool = False) -> SingleRun:
     """One simulation, with its time history."""
     params = params.validated()
-    done = simulate([params], history=(0,))
+    done = simulate([params], history=(0,), accept_high_pga=accept_high_pga)
     return SingleRun(params, done.buildings[0], done.records[0], done.table.iloc[0],
                      done.histories[0])
 
 
-def _plan(cases: list[SimulationParams], wheres: list[Where]) -> list[_Launch]:
+def _plan(cases: list[SimulationParams], wheres: list[Where],
+          accept_high_pga: bool) -> list[_Launch]:
     """Load each building and record file once and group the cases by building."""
     launches: dict[str, _Launch] = {}
     files: dict[tuple, Record] = {}
@@ -264,10 +283,11 @@ def _plan(cases: list[SimulationParams], wheres: list[Where]) -> list[_Launch]:
         if p.building not in launches:
             with blame(where("building"), "--building"):
                 launches[p.building] = _Launch(load_building(p.building))
-        key = (p.record, p.dt, p.units)
+        key = (p.record, p.dt, p.units, p.channel)
         if key not in files:
             with blame(where("record"), "record"):
-                files[key] = read_record(find_record(p.record), dt=p.dt, units=p.units)
+                files[key] = read_record(find_record(p.record), dt=p.dt, units=p.units,
+                                         channel=p.channel, accept_high_pga=accept_high_pga)
         launches[p.building].add(row, key, _trimmed(files[key], p.duration, where))
     return list(launches.values())
 

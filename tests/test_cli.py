@@ -41,8 +41,11 @@ def test_single_run_prints_what_ran_and_the_peaks_with_units(elcentro, capsys):
     assert cli(argv) == 0
     out = capsys.readouterr().out
     what_ran = out.splitlines()[0]
+    # PGA to 6 digits, of the first 5 s and of the whole record: the header's peak
+    # 341.70508 cm/s^2 / 980.665 = 0.3484422 g (it falls at 2.1 s).
     for fragment in ("paper-4story", "elcentro_1940_s00e", "dt 0.02 s", "cm/s^2",
-                     "PGA 0.348 g", "5 s", "FM2 mu_d=0.05 mu_s=0.1"):
+                     "PGA 0.348442 g at scale 1, whole record PGA 0.348442 g", "5 s",
+                     "FM2 mu_d=0.05 mu_s=0.1"):
         assert fragment in what_ran, what_ran
     for label, unit in (("peak base displacement", " m"),
                         ("peak top floor displacement (rel. base)", " m"),

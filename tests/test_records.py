@@ -231,15 +231,15 @@ def test_csv_without_units_in_header_takes_units_argument(tmp_path):
     ("g", "g"), ("G", "g"), ("cm/s^2", "cm/s^2"), ("cm/s2", "cm/s^2"), ("cm/sec2", "cm/s^2"),
     ("gal", "cm/s^2"), ("m/s^2", "m/s^2"), ("m/s2", "m/s^2")])
 def test_unit_spellings(tmp_path, spelling, canonical):
-    path = write(tmp_path, "one.txt", "2.0\n")
+    path = write(tmp_path, "two.txt", "2.0\n-1.0\n")
     record = read_record(path, dt=0.01, units=spelling)
     factor = {"g": G_STANDARD, "cm/s^2": 0.01, "m/s^2": 1.0}[canonical]
     assert record.units == canonical and record.acc[0] == pytest.approx(2.0 * factor)
 
 
-def test_explicit_units_override_header(tmp_path):
-    path = write(tmp_path, "h.dat", "# dt = 0.01\n# units = g\n1.0\n")
-    assert read_record(path, units="m/s^2").acc[0] == 1.0
+def test_explicit_units_equal_to_header_are_accepted(tmp_path):
+    path = write(tmp_path, "h.dat", "# dt = 0.01\n# units = g\n1.0\n-0.5\n")
+    assert read_record(path, units="G").acc[0] == G_STANDARD
 
 
 def test_explicit_dt_equal_to_header_is_accepted(tmp_path):
@@ -291,12 +291,12 @@ def test_no_data(tmp_path):
 
 @pytest.mark.parametrize("dt", [0, -0.01, math.nan])
 def test_bad_dt_argument(tmp_path, dt):
-    path = write(tmp_path, "v.txt", "1.0\n")
+    path = write(tmp_path, "v.txt", "1.0\n2.0\n")
     assert_input_error(path, f"dt = {dt!r}", dt=dt, units="g")
 
 
 def test_header_dt_not_positive(tmp_path):
-    path = write(tmp_path, "h.dat", "# dt = -0.01\n# units = g\n1.0\n")
+    path = write(tmp_path, "h.dat", "# dt = -0.01\n# units = g\n1.0\n2.0\n")
     assert_input_error(path, "-0.01", "> 0")
 
 
@@ -307,12 +307,12 @@ def test_peer_dt_not_positive(tmp_path):
 
 
 def test_dt_conflicting_with_header(tmp_path):
-    path = write(tmp_path, "h.dat", "# dt = 0.02\n# units = g\n1.0\n")
+    path = write(tmp_path, "h.dat", "# dt = 0.02\n# units = g\n1.0\n2.0\n")
     assert_input_error(path, "dt = 0.01", "0.02", "conflicts", dt=0.01)
 
 
 def test_unknown_units_argument(tmp_path):
-    path = write(tmp_path, "v.txt", "1.0\n")
+    path = write(tmp_path, "v.txt", "1.0\n2.0\n")
     assert_input_error(path, "'furlongs/s^2'", dt=0.01, units="furlongs/s^2")
 
 
