@@ -177,7 +177,7 @@ def read_record(path, *, dt: float | None = None, units: str | None = None,
                          "least two", source=source)
     given_units = units
     units = _resolve_units(found.units, units, source)
-    record = Record(name=path.stem, dt=_resolve_dt(found.dt, dt, source),
+    record = Record(name=path.stem if channel is None else f"{path.stem}#{channel}", dt=_resolve_dt(found.dt, dt, source),
                     acc=found.values * _TO_SI[units], units=units, source=source,
                     channel=found.channel)
     pga_g = record.pga / G_STANDARD

@@ -18,6 +18,7 @@ import pandas as pd
 from ..buildings import Building, load_building
 from ..errors import InputError
 from ..motions import intensity as im
+from ..motions.formats import UNIT_SPELLINGS, UNITS_HELP
 from ..motions.records import Record, find_record, read_record
 from ..motions.stochastic import RezaeianDK, generate
 from ..motions.suites import fema_p695
@@ -48,10 +49,22 @@ class StochasticRecords:
 
 
 @dataclass(frozen=True)
+class RecordFile:
+    """A files entry: a file or folder, and what to read it with where the files state none."""
+    path: str                              # relative to the study file, or a record name
+    dt: float | None = None                # s
+    units: str | None = None
+    channel: int | None = None             # of a multi-channel file or a table, from 1
+
+    def __str__(self) -> str:
+        return self.path + (f"#{self.channel}" if self.channel else "")
+
+
+@dataclass(frozen=True)
 class RecordSet:
     suites: tuple[str, ...] = ()
     normalized: bool = False               # suites as FEMA P695 normalises them (PGV)
-    files: tuple[str, ...] = ()            # files or folders, relative to the study file
+    files: tuple[RecordFile, ...] = ()     # files or folders
     stochastic: StochasticRecords | None = None
     duration: float | None = None          # s from each record's start; None: whole records
 
@@ -121,8 +134,8 @@ def parse_study(text: str, path: Path) -> Study:
     here = path.parent
     building, height = _building(top.table("building", ("preset", "T", "file", "storey_height")),
                                  here)
-    records = _records(top.table("records", ("suites", "normalized", "files", "stochastic",
-                                             "duration")))
+    records = _records(top.table("records", ("suites", "normalized", "files", "dt", "units",
+                                             "stochastic", "duration")))
     intensity = _intensity(top.table("intensity", ("measure", "levels", "period")))
     friction = _friction(top.table("friction", ("models", "sampling", "samples", "seed",
                                                 *PARAMETERS)))
@@ -167,10 +180,10 @@ def _records(t: Table) -> RecordSet:
             raise InputError(f"suites[{i}] = {s!r} is not a built-in suite; known: "
                              f"{', '.join(SUITES)}", source=t.source)
     normalized = t.get("normalized", bool, False)
-    files = tuple(t.get("files", list, []))
-    for i, f in enumerate(files):
-        if not isinstance(f, str):
-            raise InputError(f"files[{i}] = {f!r} must be a path (a string)", source=t.source)
+    dt = t.get("dt", float, None, positive)
+    units = t.get("units", str, None, _known_units)
+    files = tuple(_record_file(f, RecordFile("", dt, units), f"{t.source} files[{i}]")
+                  for i, f in enumerate(t.get("files", list, [])))
     stochastic = None
     if "stochastic" in t.data:
         st = t.table("stochastic", ("count", "seed", *RezaeianDK.__dataclass_fields__))
@@ -189,6 +202,26 @@ def _records(t: Table) -> RecordSet:
         raise InputError("no records: give suites, files or a [records.stochastic] table",
                          source=t.source)
     return RecordSet(suites, normalized, files, stochastic, duration)
+
+
+def _record_file(entry, defaults: RecordFile, source: str) -> RecordFile:
+    """A files entry: a path, or a table { file = ..., dt = ..., units = ..., channel = ... }
+    whose keys replace the [records] dt and units for that file."""
+    if isinstance(entry, str):
+        return replace(defaults, path=entry)
+    if not isinstance(entry, dict):
+        raise InputError(f"{entry!r} must be a path (a string) or a table "
+                         "{ file = ..., dt = ..., units = ..., channel = ... }", source=source)
+    t = Table(entry, source, ("file", "dt", "units", "channel"))
+    f = RecordFile(t.get("file", str), t.get("dt", float, defaults.dt, positive),
+                   t.get("units", str, defaults.units, _known_units),
+                   t.get("channel", int, None, positive))
+    t.done()
+    return f
+
+
+def _known_units(units: str) -> str | None:
+    return None if units.strip().lower() in UNIT_SPELLINGS else f"is not known; {UNITS_HELP}"
 
 
 def _intensity(t: Table) -> Intensity:
@@ -253,7 +286,8 @@ def load_records(study: Study) -> list[Record]:
     records = [r for s in rs.suites for r in fema_p695(SUITES[s], normalized=rs.normalized)]
     here = Path(study.source).parent
     for f in rs.files:
-        records += [read_record(p) for p in _record_files(here, f)]
+        records += [read_record(p, dt=f.dt, units=f.units, channel=f.channel)
+                    for p in _record_files(here, f.path)]
     if rs.stochastic:
         records += generate(rs.stochastic.model, rs.stochastic.count, rs.stochastic.seed)
     names = [r.name for r in records]

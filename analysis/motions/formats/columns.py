@@ -87,17 +87,21 @@ def _rows(rows, labels, header: list[str], source: str, channel: int | None,
     full = np.array([row for _, _, row in rows if len(row) == width]) if width >= 2 else None
     if full is not None and set(widths[:-1]) == {width} and len(full) >= 2 \
             and np.all(np.diff(full[:, 0]) > 0):
-        if width == 2:   # unlabelled: a first column that always increases is a time
-            return _table(rows, ["time", ""], None, header, source, channel, stated_dt)
+        if width == 2 or channel is not None:  # unlabelled: an increasing first column is a time
+            return _table(rows, ["time"] + [""] * (width - 1), None, header, source, channel,
+                          stated_dt)
         raise InputError(f"line {rows[0][0]}: a table of {width} columns whose first always "
-                         "increases, like a time, but no line of column labels before it; add "
-                         "one (e.g. 'time, acc (g), ...') so the acceleration column is known",
-                         source=source)
+                         "increases, like a time, but no line of column labels before it; "
+                         "choose the acceleration column with --channel N (or the record "
+                         "FILE#N), or add a label line (e.g. 'time, acc (g), ...')", source=source)
     if full is not None and _looks_like_table(full):
+        if channel is not None and set(widths) == {width}:
+            return _table(rows, [""] * width, None, header, source, channel, stated_dt)
         raise InputError(f"line {rows[0][0]}: {width} values a line that read as a table of "
-                         f"{width} quantities, not as one series cut into lines; add a line "
-                         "of column labels before the data (e.g. 'acc (g), vel, disp'), or write "
-                         "the series one value a line", source=source)
+                         f"{width} quantities, not as one series cut into lines; choose the "
+                         "acceleration column with --channel N (or the record FILE#N), add a "
+                         "label line (e.g. 'acc (g), vel, disp'), or write the series one value "
+                         "a line", source=source)
     one_channel(channel, "one-series", source)
     return Found(np.array([x for _, _, row in rows for x in row]), stated_dt, units_in(header),
                  layout="values in time order" + (f", {width} a line" if width > 1 else ""))
