@@ -367,7 +367,8 @@ def test_study_records_take_dt_and_units_for_files_that_state_none(tmp_path):
     assert_record(second, 0.02, other, "cm/s^2")
     with pytest.raises(InputError, match=r"no time step found .*dt in \[records\]"):
         study_records(tmp_path, 'units = "g"\nfiles = ["bare.txt"]')
-    with pytest.raises(InputError, match=r"units = 'furlongs' is not known"):
+    # refused as the study's key, before any file is read
+    with pytest.raises(InputError, match=r"study.toml \[records\]: units = 'furlongs' is not"):
         study_records(tmp_path, 'dt = 0.01\nunits = "furlongs"\nfiles = ["bare.txt"]')
 
 
