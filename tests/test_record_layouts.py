@@ -10,6 +10,8 @@ src/gmprocess/io/geonet/core.py; the text lines as its test file
 tests/data/geonet/us1000778i/20161113_110313_THZ_20.V1A), CDMG Volume 2 (the old accel line
 the issue quotes), CESMD Volume 2 and USGS SMC (as the shared records of those formats).
 """
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -378,3 +380,37 @@ def test_study_records_take_a_channel_per_file(tmp_path):
         tmp_path, 'files = [{ file = "two.v2", channel = 1 }, { file = "two.v2", channel = 2 }]')
     assert_record(second, 0.005, [3.0, -4.0, 5.0], "cm/s^2")
     assert (first.name, second.name) == ("two#1", "two#2")
+
+
+# --- excerpts of other projects' test files (tests/data/records/README.md names them) ----------
+
+DATA = Path(__file__).parent / "data" / "records"
+
+
+def test_pystrata_npts_dt_line_then_time_value_rows():
+    path = DATA / "pystrata_ChiChi_head.txt"
+    rows = np.loadtxt(path, skiprows=1)          # numpy's reading of the same rows
+    record = read_record(path, units="g")
+    assert_record(record, 0.005, rows[:, 1], "g")
+    assert rows[0, 0] == 0.005 and record.n == 30
+
+
+def test_eqsig_name_line_then_npts_dt_then_values():
+    path = DATA / "eqsig_short_motion_head.txt"
+    assert_record(read_record(path, units="g"), 0.01, np.loadtxt(path, skiprows=2), "g")
+
+
+def test_eqsig_avd_table_with_byte_order_mark():
+    path = DATA / "eqsig_test_motion_avd_head.csv"
+    table = np.loadtxt(path, delimiter=",", skiprows=1, encoding="utf-8-sig")
+    record = read_record(path)
+    assert_record(record, 0.01, table[:, 1], "g")
+    assert record.channel == "column 2 of 4 'Acceleration [g]'"
+
+
+def test_gmprocess_geonet_v1a():
+    path = DATA / "gmprocess_THZ_head.V1A"
+    values = np.loadtxt(path, skiprows=26).ravel()  # mm/s^2, 10 a line
+    record = read_record(path)
+    assert_record(record, 0.005, values / 10, "cm/s^2")
+    assert record.channel == "(Component S90E)"

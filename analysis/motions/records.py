@@ -1,8 +1,11 @@
 """Ground-motion records: find one by name, read it from the common text formats.
 
 A Record is ground acceleration in m/s^2 at a uniform time step. The reader detects the
-format from the file's content and says which units it assumed. Every bad input raises
-InputError naming the file, the line where it makes sense, and the offending value.
+layout from the file's content (formats/) and says which units and channel it read; what a
+file states is never overridden (a --dt or --units that differs is refused), and a record is
+checked before anything runs: at least two finite samples, dt > 0, a PGA a ground motion can
+have. Every bad input raises InputError naming the file, the line where it makes sense, and
+what was expected.
 """
 from __future__ import annotations
 
