@@ -301,7 +301,8 @@ def smc(acc, rate=200.0):
     reals = np.full(50, 1.7e38)
     reals[1] = rate                            # #2 samples per second
     return ("2 CORRECTED ACCELEROGRAM\n" + "".join(f"text {i}\n" for i in range(2, 12))
-            + "".join("".join(f"{x:10d}" for x in integers[i:i + 8]) + "\n" for i in range(0, 48, 8))
+            + "".join("".join(f"{x:10d}" for x in integers[i:i + 8]) + "\n"
+                      for i in range(0, 48, 8))
             + "".join("".join(f"{x:15.7E}" for x in reals[i:i + 5]) + "\n" for i in range(0, 50, 5))
             + "| a comment\n"
             + "".join("".join(_e10_4(x) for x in acc[i:i + 8]) + "\n"
@@ -376,8 +377,8 @@ def test_study_records_take_dt_and_units_for_files_that_state_none(tmp_path):
 
 def test_study_records_take_a_channel_per_file(tmp_path):
     write(tmp_path, "two.v2", volume2([[1.0, -2.0], [3.0, -4.0, 5.0]]))
-    first, second = study_records(
-        tmp_path, 'files = [{ file = "two.v2", channel = 1 }, { file = "two.v2", channel = 2 }]')
+    first, second = study_records(tmp_path,
+                                  'files = [{ file = "two.v2", channel = 1 }, "two.v2#2"]')
     assert_record(second, 0.005, [3.0, -4.0, 5.0], "cm/s^2")
     assert (first.name, second.name) == ("two#1", "two#2")
 

@@ -180,7 +180,8 @@ def read_record(path, *, dt: float | None = None, units: str | None = None,
                          "least two", source=source)
     given_units = units
     units = _resolve_units(found.units, units, source)
-    record = Record(name=path.stem if channel is None else f"{path.stem}#{channel}", dt=_resolve_dt(found.dt, dt, source),
+    name = path.stem if channel is None else f"{path.stem}#{channel}"  # channels of one file
+    record = Record(name=name, dt=_resolve_dt(found.dt, dt, source),
                     acc=found.values * _TO_SI[units], units=units, source=source,
                     channel=found.channel)
     pga_g = record.pga / G_STANDARD

@@ -19,7 +19,7 @@ from ..buildings import Building, load_building
 from ..errors import InputError
 from ..motions import intensity as im
 from ..motions.formats import UNIT_SPELLINGS, UNITS_HELP
-from ..motions.records import Record, find_record, read_record
+from ..motions.records import Record, find_record, read_record, split_channel
 from ..motions.stochastic import RezaeianDK, generate
 from ..motions.suites import fema_p695
 from .sampling import Distribution, sample
@@ -205,10 +205,11 @@ def _records(t: Table) -> RecordSet:
 
 
 def _record_file(entry, defaults: RecordFile, source: str) -> RecordFile:
-    """A files entry: a path, or a table { file = ..., dt = ..., units = ..., channel = ... }
-    whose keys replace the [records] dt and units for that file."""
-    if isinstance(entry, str):
-        return replace(defaults, path=entry)
+    """A files entry: a path ('FILE#N' for channel N), or a table { file = ..., dt = ...,
+    units = ..., channel = ... } whose keys replace the [records] dt and units for that file."""
+    if isinstance(entry, str):  # 'FILE#N': channel N
+        path, channel = split_channel(entry)
+        return replace(defaults, path=path, channel=channel)
     if not isinstance(entry, dict):
         raise InputError(f"{entry!r} must be a path (a string) or a table "
                          "{ file = ..., dt = ..., units = ..., channel = ... }", source=source)
