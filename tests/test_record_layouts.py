@@ -415,3 +415,22 @@ def test_gmprocess_geonet_v1a():
     record = read_record(path)
     assert_record(record, 0.005, values / 10, "cm/s^2")
     assert record.channel == "(Component S90E)"
+
+
+def test_cosmos_file_of_two_channels(tmp_path, shared_records):
+    """The shared V2c twice, the second copy's values negated (each 1E15.6 field keeps its
+    width): channel 2 is the negated first."""
+    text = (shared_records / "other/us1000hyfh_akbmrp_AKBMR--n.1000hyfh.BNZ.--.acc.V2c"
+            ).read_text()
+    lines = text.splitlines()
+    count = next(i for i, line in enumerate(lines) if "acceleration pts" in line)
+    flip = {"   ": "  -", "  -": "   "}
+    negated = lines[:count + 1] + [flip.get(line[:3], line[:3]) + line[3:]
+                                   for line in lines[count + 1:]]
+    path = write(tmp_path, "two.V2c", text + "\n".join(negated) + "\n")
+    first, second = read_record(path), read_record(path, channel=2)
+    assert first.channel == "channel 1 of 2" and second.channel == "channel 2 of 2"
+    assert first.n == second.n == 42000 and first.dt == second.dt == 0.005
+    assert np.array_equal(second.acc, -first.acc) and np.any(first.acc > 0)
+    assert first.pga == pytest.approx(6.8515 / 100, abs=5e-5 / 100)  # PROVENANCE.md's peak
+    refused(path, "channel 3 asked for, but this COSMOS file holds 2 channel(s)", channel=3)

@@ -17,6 +17,7 @@ _CESMD_ACCEL = re.compile(
     rf"^(?P<npts>\d+)\s+points of accel data equally spaced at\s+(?P<dt>{NUM})\s*sec[.,]?"
     rf"\s*(?:in\s+(?P<units>[\w/^]+)|\(\s*units\s*:\s*(?P<old>[\w/^]+)\s*\))", re.I)
 _CESMD_CHANNEL = re.compile(r"\bChan\s+\d+\s*:\s*\S+(?:\s\S+)*?(?=\s{2,}|$)")
+_COSMOS_FIRST = re.compile(r"\(Format v[\d.]+ with \d+ text lines\)", re.I)
 # COSMOS count line: "42000 acceleration pts, approx  210 secs, units=cm/sec2(04),Format=..."
 _COSMOS_COUNT = re.compile(
     r"^(?P<npts>\d+)\s+(?P<kind>\w+)\s+pts\b.*?units\s*=\s*(?P<units>[\w/^]+)", re.I)
@@ -70,11 +71,14 @@ def _cesmd_label(lines: Lines, index: int) -> str:
 
 
 def read_cosmos(lines: Lines, source: str, channel: int | None) -> Found:
-    """COSMOS (V2c): text lines, integer and real headers, comment lines, a count line, values.
+    """COSMOS (V2c): per channel text lines, integer and real headers, comment lines, a count
+    line, values; a file may hold several channels, each from its own first line.
 
     The time step is real header #62, in ms (real #34 holds an unrelated 0.02).
     """
-    one_channel(channel, "COSMOS", source)
+    starts = [i for i, (_, text) in enumerate(lines) if _COSMOS_FIRST.search(text)]
+    k, name = _chosen(len(starts), channel, "COSMOS", source)
+    lines = lines[starts[k]:starts[k + 1] if k + 1 < len(starts) else len(lines)]
     reals_at = line_index(lines, "Real-header values follow", source)
     comments_at = line_index(lines, "Comment line(s) follow", source)
     reals_lineno, reals_line = lines[reals_at]
@@ -91,7 +95,7 @@ def read_cosmos(lines: Lines, source: str, channel: int | None) -> Found:
                    width=field_width(count_line, count_lineno, source))
     check_count(found, npts, count_lineno, source)
     units = canonical_units(match["units"], source, field=f"line {count_lineno}: units")
-    return Found(found, float(reals[61]) / 1000.0, units, layout="COSMOS")
+    return Found(found, float(reals[61]) / 1000.0, units, channel=name, layout="COSMOS")
 
 
 def read_smc(lines: Lines, source: str, channel: int | None) -> Found:
@@ -167,7 +171,7 @@ def _header_field(header: list[str], pattern: re.Pattern, field: str, source: st
 
 # First-line signatures of the fixed layouts, checked before PEER and columns.
 SIGNATURES = (
-    (re.compile(r"\(Format v[\d.]+ with \d+ text lines\)", re.I), "COSMOS", read_cosmos),
+    (_COSMOS_FIRST, "COSMOS", read_cosmos),
     (re.compile(r"accelerogram\b.*\bGNS Science\b", re.I), "GeoNet", read_geonet),
     (re.compile(r"^Corrected accelerogram\b", re.I), "Volume 2", read_cesmd),
     (re.compile(r"^\d\s+(?:UN)?CORRECTED ACCELEROGRAM\b", re.I), "USGS SMC", read_smc),
