@@ -375,6 +375,14 @@ def test_study_records_take_dt_and_units_for_files_that_state_none(tmp_path):
         study_records(tmp_path, 'dt = 0.01\nunits = "furlongs"\nfiles = ["bare.txt"]')
 
 
+def test_study_duration_shorter_than_a_time_step_is_refused(tmp_path):
+    write(tmp_path, "coarse.txt", "# dt = 0.5, units = g\n0.1\n0.2\n0.3\n")
+    with pytest.raises(InputError, match=r"duration = 0.25 s is shorter than the time step 0.5 s "
+                       "of record 'coarse'"):
+        study_records(tmp_path, 'files = ["coarse.txt"]\nduration = 0.25')
+    assert study_records(tmp_path, 'files = ["coarse.txt"]\nduration = 0.5')[0].n == 2
+
+
 def test_study_records_take_a_channel_per_file(tmp_path):
     write(tmp_path, "two.v2", volume2([[1.0, -2.0], [3.0, -4.0, 5.0]]))
     first, second = study_records(tmp_path,

@@ -297,6 +297,11 @@ def load_records(study: Study) -> list[Record]:
         raise InputError(f"record {twice!r} is listed twice", source=f"{study.source}: [records]")
     if rs.duration is not None:
         records = [r.trimmed(rs.duration) for r in records]
+        short = next((r for r in records if r.n < 2), None)
+        if short is not None:
+            raise InputError(f"duration = {rs.duration!r} s is shorter than the time step "
+                             f"{short.dt!r} s of record {short.name!r}",
+                             source=f"{study.source}: [records]")
     return records
 
 
