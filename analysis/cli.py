@@ -28,7 +28,7 @@ from kernels.engine import ensure_taichi  # noqa: E402
 
 from . import rerun_log  # noqa: E402
 from .errors import InputError  # noqa: E402
-from .files import check_folder, write_csv  # noqa: E402
+from .files import check_folder, check_not_inputs, write_csv  # noqa: E402
 from .motions.records import find_record  # noqa: E402
 from .paper import reproduce as paper  # noqa: E402
 from .study import cli as cli_study  # noqa: E402
@@ -62,6 +62,12 @@ def main(argv: list[str] | None = None) -> int:
         _fail(str(exc))
     except OSError as exc:  # a cases file not found, an --out folder that does not exist
         _fail(f"{exc.filename}: {exc.strerror}" if exc.filename else str(exc))
+    except KeyboardInterrupt:  # every file is written whole or not at all
+        if sys.stderr.isatty():
+            print(file=sys.stderr)  # off the progress bar's line
+        print("stickslip: interrupted; the files written so far are whole, nothing else was "
+              "written", file=sys.stderr)
+        raise SystemExit(130) from None
     return 0
 
 
@@ -132,7 +138,9 @@ def _parser() -> argparse.ArgumentParser:
     view.add_argument("rrd", metavar="FILE.rrd")
     view.add_argument("--screenshot", metavar="OUT.png",
                       help="render headless at --size and save the picture instead")
-    view.add_argument("--size", default="1280x800", help="window size (default %(default)s)")
+    view.add_argument("--size", default="1280x800",
+                      help="window size WIDTHxHEIGHT in pixels, each 16-8192 "
+                           "(default %(default)s)")
     view.set_defaults(command=_view)
     cli_study.add_parser(commands, _count)
     return parser
@@ -176,6 +184,8 @@ def _run(args) -> None:
     params = SimulationParams(**{field: getattr(args, field) for field in CASE_COLUMNS})
     if args.rerun is not None:
         check_folder(args.rerun)
+    check_not_inputs({"--out": args.out, "--history": args.history, "--rerun": args.rerun},
+                     [args.cases, args.building, args.record])
     if args.cases is None:
         if args.out is not None:
             raise InputError("--out is for --cases; a single run prints its peaks",
@@ -324,16 +334,19 @@ def _paper(args) -> None:
                          "folder that holds it, or as --record PATH", source="--record")
     with blame("--record", "record"):
         record = str(find_record(args.record))
+    if Path(args.out).exists() and not Path(args.out).is_dir():
+        raise InputError(f"{args.out} is a file; --out is a folder", source="--out")
     Path(args.out).mkdir(parents=True, exist_ok=True)  # before the run, not after
     if args.rerun is not None:
         check_folder(args.rerun)
+        check_not_inputs({"--rerun": args.rerun}, [record])
     if args.screenshot and args.rerun is None:
         raise InputError("--screenshot pictures the --rerun recording; give --rerun FILE.rrd",
                          source="--screenshot")
     result = paper.reproduce(record, progress=_progress_bar)
     picture = _paper_recording(record, args.rerun, Path(args.out) / "paper-rerun.png"
                                if args.screenshot else None)
-    paths = paper.write(result, args.out, picture=picture)
+    paths = paper.write(result, args.out, picture=picture) + ([picture] if picture else [])
     if not result.record["is_paper"]:
         print(f"note: {result.record['name']} is not the paper's record {paper.PAPER_RECORD}; "
               "the numbers are not expected to match")
@@ -374,6 +387,11 @@ def _screenshot(rrd, png, size: str = "1280x800") -> Path:
 def _view(args) -> None:
     if not Path(args.rrd).is_file():
         raise InputError("no such recording file", source=args.rrd)
+    with open(args.rrd, "rb") as f:
+        if f.read(len(RRD_MAGIC)) != RRD_MAGIC:
+            raise InputError(f"not a Rerun recording (an .rrd file starts with {RRD_MAGIC!r}); "
+                             "write one with --rerun", source=args.rrd)
+    _check_size(args.size)
     if args.screenshot is not None:
         _screenshot(args.rrd, args.screenshot, args.size)
         return
@@ -387,6 +405,17 @@ def _view(args) -> None:
                               env=rerun_log.viewer_environment())
     print(f"Rerun viewer (process {viewer.pid}) on {args.rrd}; close its window to end")
     viewer.wait()
+
+
+RRD_MAGIC = b"RRF"  # an .rrd begins so (RRF2 from rerun-sdk 0.41)
+
+
+def _check_size(text: str) -> None:
+    """--size WIDTHxHEIGHT, each side 16-8192 pixels (the viewer renders the whole window)."""
+    sides = text.lower().split("x")
+    if not (len(sides) == 2 and all(s.isdigit() and 16 <= int(s) <= 8192 for s in sides)):
+        raise InputError(f"{text!r} is not WIDTHxHEIGHT in pixels, each 16-8192, like "
+                         "1280x800", source="--size")
 
 
 def _progress_bar(launch: LaunchReport, width: int = 40) -> None:

@@ -7,36 +7,83 @@ from __future__ import annotations
 import os
 import tempfile
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Iterable
 
 import pandas as pd
 
 from .errors import InputError
 
+TMP_SUFFIX = ".tmp"  # .<name>.<random>.tmp: a write in flight, or torn by a crash
 
-def check_folder(path) -> Path:
-    """The path, once its folder is known to exist (checked before a long run, not after)."""
+
+def check_folder(path, source: str | None = None) -> Path:
+    """The path, once its folder is known to exist and the path is no folder itself (checked
+    before a long run, not after)."""
     path = Path(path)
     if not path.parent.is_dir():
         raise InputError(f"cannot write: the folder {str(path.parent)!r} does not exist",
-                         source=str(path))
+                         source=source or str(path))
+    if path.is_dir():
+        raise InputError(f"{str(path)!r} is a folder; give a file name", source=source or str(path))
     return path
+
+
+def check_not_inputs(outputs: dict[str, str | None], inputs: Iterable) -> None:
+    """Refuse an output that is one of the inputs (or a file the run writes itself), or
+    another output: it would be overwritten. outputs: flag -> path (None: not given)."""
+    inputs = [Path(p) for p in inputs if p is not None]
+    seen: dict[Path, str] = {}
+    for flag, out in outputs.items():
+        if out is None:
+            continue
+        target = Path(out).resolve()
+        for p in inputs:
+            if p.resolve() == target:
+                raise InputError(f"{out} is an input of this run; writing it would destroy it: "
+                                 "give another file", source=flag)
+        if target in seen:
+            raise InputError(f"{out} is also {seen[target]}; give each output its own file",
+                             source=flag)
+        seen[target] = flag
+
+
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
 
 
 def write_atomically(path, write: Callable[[Path], None]) -> None:
     """write(temporary path) in the target's folder, then rename onto the target.
 
-    An interrupted run never leaves a half-written file under the target's name.
+    An interrupted run never leaves a half-written file under the target's name. The file
+    gets the mode a plain open() would give it (0666 less the umask; mkstemp makes 0600), and
+    an error names the target, not the temporary file.
     """
     path = check_folder(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=TMP_SUFFIX)
+    except OSError as exc:
+        raise OSError(exc.errno, exc.strerror, str(path)) from None
     os.close(fd)
     try:
         write(Path(tmp))
+        os.chmod(tmp, 0o666 & ~_umask())  # after write: a writer may have made the file anew
         os.replace(tmp, path)
+    except OSError as exc:
+        Path(tmp).unlink(missing_ok=True)
+        raise OSError(exc.errno, exc.strerror, str(path)) from None
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def remove_stale(folder: Path, names: Iterable[str]) -> None:
+    """Remove the temporary files of writes that a crash or a kill tore (ours by their
+    names: .<name>.<random>.tmp)."""
+    for name in names:
+        for tmp in folder.glob(f".{name}.*{TMP_SUFFIX}"):
+            tmp.unlink(missing_ok=True)
 
 
 def write_csv(table: pd.DataFrame, path) -> None:

@@ -9,10 +9,11 @@ import pandas as pd
 
 from .. import rerun_log
 from ..errors import InputError
+from ..files import check_folder, check_not_inputs
 from . import report as study_report
 from .config import Study, building_of, load_study
-from .run import (DEFAULT_CHUNK, Progress, StudyRun, chosen_runs, histories, load_results,
-                        run_study)
+from .run import (DEFAULT_CHUNK, OUR_FILES, Interrupted, Progress, StudyRun, chosen_runs, histories,
+                  load_results, run_study)
 
 
 def add_parser(commands, count) -> None:
@@ -64,14 +65,15 @@ def _study(args) -> None:
     if args.out is None:
         raise InputError("say where the study goes: --out DIR", source="--out")
     study = load_study(args.target)
+    _check_recording(args.rerun, [args.target, *_run_files(Path(args.out))], Path(args.out))
     bar = ProgressBar()
     try:
         run = run_study(study, args.out, chunk_size=args.chunk_size, resume=args.resume,
                         progress=bar)
-    except KeyboardInterrupt:
+    except Interrupted as stop:
         bar.close()
-        print(f"interrupted: {bar.done} of {bar.total} simulations are on disk in {args.out}; "
-              "continue with --resume", file=sys.stderr)
+        print(f"interrupted: {stop.on_disk} of {stop.total} simulations are on disk in "
+              f"{args.out}; continue with --resume", file=sys.stderr)
         raise SystemExit(130) from None
     bar.close()
     print(_rates(run))
@@ -81,6 +83,9 @@ def _study(args) -> None:
 def _report(run: Path, out: Path, args) -> None:
     """Aggregate the results of the run in `run` and write the report into `out`."""
     study, manifest, results = load_results(run)
+    _check_recording(args.rerun, [*_run_files(run), *_run_files(out)], out)
+    if out.resolve() != run.resolve():
+        _check_report_folder(out)
     out.mkdir(parents=True, exist_ok=True)
     agg = study_report.aggregates(study, results)
     paths = study_report.write(study, manifest, results, agg, out)
@@ -89,6 +94,33 @@ def _report(run: Path, out: Path, args) -> None:
     if args.rerun:
         paths.append(_recording(study, results, agg, args.rerun, args.rerun_runs))
     print(f"{len(paths)} files -> {out}")
+
+
+def _run_files(folder: Path) -> list[Path]:
+    """What a run and its report write in their folder."""
+    return [folder / name for name in (*OUR_FILES, "report.pdf",
+                                       *(f"{n}.csv" for n in study_report.FILES))]
+
+
+def _check_recording(rrd: str | None, inputs: list, out: Path) -> None:
+    """--rerun: in a folder that exists (or is the --out to be made), and no input."""
+    if rrd is None:
+        return
+    if Path(rrd).parent.resolve() != out.resolve():
+        check_folder(rrd, source="--rerun")
+    check_not_inputs({"--rerun": rrd}, inputs)
+
+
+def _check_report_folder(out: Path) -> None:
+    """report --out OTHER: a new folder, or one that holds only a report (what it rewrites)."""
+    if out.exists() and not out.is_dir():
+        raise InputError(f"{out} is a file; --out is a folder", source="--out")
+    mine = {p.name for p in _run_files(out)} - set(OUR_FILES)
+    theirs = sorted(p.name for p in out.iterdir() if p.name not in mine) if out.exists() else []
+    if theirs:
+        raise InputError(f"{out} holds {theirs[0]!r}, which a report does not write; it is "
+                         "not overwritten: give a new folder or one holding only a report",
+                         source="--out")
 
 
 def _recording(study: Study, results, agg, path: str, sims: list[int] | None) -> Path:

@@ -10,9 +10,14 @@ a launch, so the results do not depend on the chunking.
 """
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import json
+import os
 import re
+import socket
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
@@ -26,14 +31,19 @@ from kernels.modal import phase_systems
 
 from ..buildings import G
 from ..errors import InputError
-from ..files import write_atomically
+from ..files import remove_stale, write_atomically
 from ..motions.records import G_STANDARD
 from .config import (DRIFT_RATIO, PEAKS, Study, building_of, describe, load_records, parse_study,
                     plan)
 
-DEFAULT_CHUNK = 20_000  # simulations per launch: large enough to keep both cores busy
+DEFAULT_CHUNK = 20_000  # simulations per file on disk
+FIRST_LAUNCH = 1000     # simulations in a chunk's first launch, enough to keep the cores busy
+LAUNCH_SECONDS = 2.0    # later launches last about this long, so that Ctrl-C stops soon
 DIAGNOSTICS = ("transitions", "reversals", "energy_error", "anomalies")
-_CHUNK_NAME = re.compile(r"rows-(\d+)-(\d+)\.parquet$")
+_CHUNK_NAME = re.compile(r"rows-(\d+)-(\d+)\.parquet")
+LOCK = ".lock"  # held by the run in progress: pid, host and start time
+OUR_FILES = ("study.json", "results.parquet")
+TIMES = ("seconds", "engine_seconds", "computed", "resumed")  # of the run that computed
 
 
 @dataclass(frozen=True)
@@ -53,45 +63,105 @@ class StudyRun:
     resumed: int
 
 
+class Interrupted(KeyboardInterrupt):
+    """Ctrl-C during a study: what is on disk now (the launches that finished are kept)."""
+
+    def __init__(self, on_disk: int, total: int):
+        super().__init__(on_disk, total)
+        self.on_disk, self.total = on_disk, total
+
+
 def run_study(study: Study, out, *, chunk_size: int = DEFAULT_CHUNK, resume: bool = False,
               progress: Callable[[Progress], None] | None = None) -> StudyRun:
-    """Run every simulation of the study not yet on disk; return all results."""
+    """Run every simulation of the study not yet on disk; return all results.
+
+    Everything is read and checked before the folder is claimed; a start that fails before
+    its first chunk is on disk leaves the folder as it found it.
+    """
     start = time.perf_counter()
     out = Path(out)
     records = load_records(study)
     table = plan(study, records)
     manifest = _manifest(study, table)
-    chunks = out / "chunks"
-    _claim(out, manifest, resume)
-    chunks.mkdir(parents=True, exist_ok=True)
-    done = _chunks_on_disk(chunks, table)
-    on_disk = sum(len(frame) for frame in done)
-    systems, packed = _engine_inputs(study, records)
-    pga = np.array([r.pga for r in records])
-    engine_seconds, computed = 0.0, 0
-    for lo, hi in _todo(len(table), done, chunk_size):
-        rows = table.iloc[lo:hi]
-        launched = time.perf_counter()
-        frame = _simulate(systems, packed, pga, rows, study)
-        engine_seconds += time.perf_counter() - launched
-        write_atomically(chunks / f"rows-{lo:08d}-{hi:08d}.parquet",
-                         lambda tmp: frame.to_parquet(tmp, index=False))
-        done.append(frame)
-        computed += len(frame)
-        if progress:
-            progress(Progress(on_disk + computed, len(table), time.perf_counter() - start,
-                              computed))
-    results = _assemble(done, len(table))
-    write_atomically(out / "results.parquet", lambda tmp: results.to_parquet(tmp, index=False))
-    seconds = time.perf_counter() - start
-    manifest.update(seconds=round(seconds, 3), engine_seconds=round(engine_seconds, 3),
-                    computed=computed, resumed=on_disk)
-    _write_json(out / "study.json", manifest)
-    return StudyRun(results, seconds, engine_seconds, computed, on_disk)
+    engine = _Launches(study, records)  # before the claim: a bad building claims nothing
+    with _claimed(out, manifest, resume):
+        chunks = out / "chunks"
+        done = _chunks_on_disk(chunks, table)
+        on_disk, computed = sum(len(frame) for frame in done), 0
+        try:
+            for lo, hi in _todo(len(table), done, chunk_size):
+                frame = engine.rows(table.iloc[lo:hi], keep=lambda f: _write_chunk(chunks, f))
+                done.append(_write_chunk(chunks, frame))
+                computed += len(frame)
+                if progress:
+                    progress(Progress(on_disk + computed, len(table),
+                                      time.perf_counter() - start, computed))
+        except KeyboardInterrupt:
+            raise Interrupted(_count_on_disk(chunks), len(table)) from None
+        results = _assemble(done, len(table))
+        write_atomically(out / "results.parquet",
+                         lambda tmp: results.to_parquet(tmp, index=False))
+        seconds = time.perf_counter() - start
+        if computed:  # a run that found everything on disk keeps the times of the one that ran
+            manifest.update(seconds=round(seconds, 3), engine_seconds=round(engine.seconds, 3),
+                            computed=computed, resumed=on_disk)
+        _write_json(out / "study.json", manifest)
+    return StudyRun(results, seconds, engine.seconds, computed, on_disk)
+
+
+class _Launches:
+    """A run's engine launches: what they share, their time, and the size of the next one."""
+
+    def __init__(self, study: Study, records: list):
+        self.study, self.systems, self.packed = study, *_engine_inputs(study, records)
+        self.pga = np.array([r.pga for r in records])
+        self.size, self.seconds = FIRST_LAUNCH, 0.0
+
+    def rows(self, rows: pd.DataFrame, keep: Callable[[pd.DataFrame], object]) -> pd.DataFrame:
+        """The plan rows with their peaks, in launches of about LAUNCH_SECONDS each, so that
+        Ctrl-C is seen between them; on Ctrl-C, keep(the rows that finished) first."""
+        frames, at = [], 0
+        try:
+            while at < len(rows):
+                part = rows.iloc[at:at + self.size]
+                launched = time.perf_counter()
+                frames.append(_simulate(self.systems, self.packed, self.pga, part, self.study))
+                took = time.perf_counter() - launched
+                self.seconds += took
+                at += len(part)
+                # about LAUNCH_SECONDS at the rate just measured, at most twice the last one
+                rate = len(part) / max(took, 1e-3)
+                self.size = max(FIRST_LAUNCH, min(2 * len(part), int(rate * LAUNCH_SECONDS)))
+        except KeyboardInterrupt:
+            if frames:
+                keep(pd.concat(frames, ignore_index=True))
+            raise
+        return pd.concat(frames, ignore_index=True)
+
+
+def _write_chunk(chunks: Path, frame: pd.DataFrame) -> pd.DataFrame:
+    """The chunk file of the frame's plan rows (consecutive sims)."""
+    lo, hi = int(frame["sim"].iloc[0]), int(frame["sim"].iloc[-1]) + 1
+    write_atomically(chunks / f"rows-{lo:08d}-{hi:08d}.parquet",
+                     lambda tmp: frame.to_parquet(tmp, index=False))
+    return frame
+
+
+def _count_on_disk(chunks: Path) -> int:
+    """Simulations in the chunk files, by their names."""
+    names = (_CHUNK_NAME.fullmatch(p.name) for p in chunks.iterdir())
+    return sum(int(hi) - int(lo) for lo, hi in (n.groups() for n in names if n))
 
 
 def _engine_inputs(study: Study, records: list) -> tuple:
     """The building's phase systems and the packed records: what every launch shares."""
+    short = next((r for r in records if len(r.acc) < 2), None)
+    if short is not None:  # the ground acceleration is linear between two samples at least
+        cut = study.records.duration
+        raise InputError(f"record {short.name!r} keeps {len(short.acc)} sample of {short.dt:g} s"
+                         + (f" within duration = {cut:g} s" if cut is not None else "")
+                         + "; a simulation needs two: give a longer duration",
+                         source=f"{study.source}: [records]")
     b = building_of(study)
     return (phase_systems(b.M_f, b.K_f, b.C_f, b.base_mass),
             PackedRecords.pack([(r.acc, r.dt) for r in records]))
@@ -131,10 +201,13 @@ def _todo(n: int, done: list[pd.DataFrame], chunk_size: int) -> list[tuple[int, 
 
 def _chunks_on_disk(chunks: Path, table: pd.DataFrame) -> list[pd.DataFrame]:
     """The readable chunks whose rows match the plan; an unreadable one is removed, so that
-    its rows are computed again."""
+    its rows are computed again. A file not named like a chunk is not ours: left alone."""
     found = []
-    for path in sorted(chunks.glob("rows-*.parquet")):
-        lo, hi = map(int, _CHUNK_NAME.search(path.name).groups())
+    for path in sorted(chunks.iterdir()):
+        name = _CHUNK_NAME.fullmatch(path.name)
+        if name is None or not path.is_file():
+            continue
+        lo, hi = map(int, name.groups())
         try:
             frame = pd.read_parquet(path)
             ok = (list(frame["sim"]) == list(range(lo, hi)) and hi <= len(table)
@@ -159,28 +232,108 @@ def _assemble(frames: list[pd.DataFrame], n: int) -> pd.DataFrame:
 def _manifest(study: Study, table: pd.DataFrame) -> dict:
     plan_hash = int(pd.util.hash_pandas_object(table, index=False).sum() % (1 << 62))
     return {"study": describe(study), "fingerprint": study.fingerprint,
-            "config": {"path": study.source, "text": study.text},
+            "config": {"path": str(Path(study.source).resolve()), "text": study.text},
             "simulations": len(table), "plan_hash": plan_hash}
 
 
-def _claim(out: Path, manifest: dict, resume: bool) -> None:
-    """Refuse to mix two studies, or to overwrite a run unless it is resumed."""
-    path = out / "study.json"
+@contextmanager
+def _claimed(out: Path, manifest: dict, resume: bool):
+    """The folder, locked and claimed for this study, for the run's duration. A claim made
+    here is undone if the run ends before its first chunk is on disk."""
+    created = _check_out(out)
+    out.mkdir(exist_ok=True)
+    lock = _lock(out)
+    fresh = False
+    try:
+        fresh = _claim(out, manifest, resume)
+        (out / "chunks").mkdir(exist_ok=True)
+        remove_stale(out, OUR_FILES)
+        remove_stale(out / "chunks", ["rows-*"])
+        yield
+    except BaseException:
+        if fresh and not any((out / "chunks").glob("rows-*.parquet")):
+            _unclaim(out, created)
+        raise
+    finally:
+        lock.close()
+
+
+def _check_out(out: Path) -> bool:
+    """Refuse a folder that is not ours to write into; True when it is still to be made."""
     if not out.parent.is_dir():
         raise InputError(f"the folder {str(out.parent)!r} does not exist", source="--out")
-    if path.is_file():
-        try:
-            earlier = json.loads(path.read_text())
-        except ValueError:
-            earlier = {}
-        if not resume:
-            raise InputError(f"{out} already holds a study run; continue it with --resume, "
-                             "or give another --out", source="--out")
-        if earlier.get("plan_hash") != manifest["plan_hash"]:
-            raise InputError(f"{out} holds a run of another study (or of this file before it "
-                             "changed); --resume needs the same study", source="--out")
-    out.mkdir(exist_ok=True)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"{out} is a file; --out is a folder", source="--out")
+    if not out.exists():
+        return True
+    if not (out / "study.json").exists() and any(p.name != LOCK for p in out.iterdir()):
+        raise InputError(f"{out} holds files and no study run; it is not overwritten: give "
+                         "an empty or new folder", source="--out")
+    return False
+
+
+def _lock(out: Path):
+    """An exclusive lock on the folder for this process (released when it ends, however it
+    ends); refused, naming the holder, if another run has it."""
+    handle = open(out / LOCK, "a+")
+    try:
+        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        handle.seek(0)
+        holder = handle.read().strip() or "another process"
+        handle.close()
+        raise InputError(f"{out} is in use by another stickslip run ({holder}); wait for it to "
+                         "end", source="--out") from None
+    handle.seek(0)
+    handle.truncate()
+    handle.write(f"pid {os.getpid()} on {socket.gethostname()}, since "
+                 f"{time.strftime('%Y-%m-%d %H:%M:%S %Z')}\n")
+    handle.flush()
+    return handle
+
+
+def _claim(out: Path, manifest: dict, resume: bool) -> bool:
+    """Refuse to mix two studies, or to overwrite a run unless it is resumed; True when the
+    folder held no run. Only the plan is compared: an edit that changes no simulation (a
+    limit state, the name) is taken, and study.json holds the study as edited."""
+    path = out / "study.json"
+    if not path.is_file():
+        _write_json(path, manifest)
+        return True
+    earlier = _read_manifest(path)
+    if not resume:
+        raise InputError(f"{out} already holds a study run; continue it with --resume, "
+                         "or give another --out", source="--out")
+    if earlier.get("plan_hash") != manifest["plan_hash"]:
+        raise InputError(f"{out} holds a run of another study (its simulations differ from "
+                         "this file's); --resume needs the same study", source="--out")
+    manifest.update({k: earlier[k] for k in TIMES if k in earlier})
     _write_json(path, manifest)
+    return False
+
+
+def _unclaim(out: Path, created: bool) -> None:
+    """Take back what _claimed made: the folder is as it was before the run."""
+    (out / "study.json").unlink(missing_ok=True)
+    remove_stale(out / "chunks", ["rows-*"])
+    with contextlib.suppress(OSError):  # not empty: not only ours, kept
+        (out / "chunks").rmdir()
+    (out / LOCK).unlink(missing_ok=True)
+    if created:
+        with contextlib.suppress(OSError):
+            out.rmdir()
+
+
+def _read_manifest(path: Path) -> dict:
+    try:
+        manifest = json.loads(path.read_text(encoding="utf-8"))
+    except (ValueError, UnicodeDecodeError) as exc:
+        manifest = exc
+    if not isinstance(manifest, dict) or "config" not in manifest:
+        raise InputError(f"{path} cannot be read (not a study record: torn or edited by "
+                         "hand), so what ran here is unknown; move the folder away and run "
+                         "the study again", source=str(path.parent))
+    return manifest
 
 
 def _write_json(path: Path, data: dict) -> None:
@@ -188,17 +341,23 @@ def _write_json(path: Path, data: dict) -> None:
 
 
 def load_results(out) -> tuple[Study, dict, pd.DataFrame]:
-    """A finished run's study (parsed again from the text it ran), manifest and results, for
-    `stickslip study report DIR`."""
+    """A finished run's study (parsed again from the text it ran, its files relative to the
+    study file's folder as it ran), manifest and results, for `stickslip study report DIR`."""
     out = Path(out)
     for name in ("study.json", "results.parquet"):
         if not (out / name).is_file():
             raise InputError(f"no {name} here: not a finished study run (run `stickslip study "
                              "CONFIG.toml --out DIR` first)", source=str(out))
-    manifest = json.loads((out / "study.json").read_text())
+    manifest = _read_manifest(out / "study.json")
     config = manifest["config"]
     study = parse_study(config["text"], Path(config["path"]))
-    return study, manifest, pd.read_parquet(out / "results.parquet")
+    try:
+        results = pd.read_parquet(out / "results.parquet")
+    except (OSError, ValueError) as exc:  # pyarrow's errors are both
+        raise InputError(f"results.parquet cannot be read ({str(exc).splitlines()[0]}); "
+                         f"rebuild it from the chunks: stickslip study {config['path']} --out "
+                         f"{out} --resume", source=str(out)) from None
+    return study, manifest, results
 
 
 # --- histories of chosen runs ----------------------------------------------------------------
