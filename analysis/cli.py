@@ -65,8 +65,7 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:  # every file is written whole or not at all
         if sys.stderr.isatty():
             print(file=sys.stderr)  # off the progress bar's line
-        print("stickslip: interrupted; the files written so far are whole, nothing else was "
-              "written", file=sys.stderr)
+        print("stickslip: interrupted; no file was left half-written", file=sys.stderr)
         raise SystemExit(130) from None
     return 0
 
