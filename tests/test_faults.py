@@ -118,8 +118,8 @@ def test_write_error_names_the_target_not_the_temporary_file(tmp_path):
 
 
 def test_a_failed_start_leaves_no_claimed_folder(tmp_path, tiny, capsys, monkeypatch):
-    """Bad input found while preparing, and an error in the first launch: the folder is as
-    it was (absent, or empty), so the same command can simply run again."""
+    """Bad input found while preparing, an error or Ctrl-C in the first launch: the folder
+    is as it was (absent, or empty), so the same command can simply run again."""
     tiny.write_text(tiny.read_text().replace("duration = 2.0", "duration = 0.001"))
     refused(["study", tiny, "--out", tmp_path / "out"], capsys, "needs two")
     assert not (tmp_path / "out").exists()
@@ -133,6 +133,12 @@ def test_a_failed_start_leaves_no_claimed_folder(tmp_path, tiny, capsys, monkeyp
         with pytest.raises(RuntimeError):
             run_study(load_study(tiny), folder)
     assert not (tmp_path / "out").exists() and list((tmp_path / "empty").iterdir()) == []
+
+    def interrupted(*args):
+        raise KeyboardInterrupt
+    monkeypatch.setattr(study_run, "_simulate", interrupted)
+    refused(["study", tiny, "--out", tmp_path / "out"], capsys, "nothing is on disk", code=130)
+    assert not (tmp_path / "out").exists()
 
 
 # --- hangs and tracebacks --------------------------------------------------------------------

@@ -9,7 +9,7 @@ import pandas as pd
 
 from .. import rerun_log
 from ..errors import InputError
-from ..files import check_folder, check_not_inputs
+from ..files import check_folder, check_not_inputs, remove_stale
 from . import report as study_report
 from .config import Study, building_of, load_study
 from .run import (DEFAULT_CHUNK, OUR_FILES, Interrupted, Progress, StudyRun, chosen_runs, histories,
@@ -73,7 +73,9 @@ def _study(args) -> None:
     except Interrupted as stop:
         bar.close()
         print(f"interrupted: {stop.on_disk} of {stop.total} simulations are on disk in "
-              f"{args.out}; continue with --resume", file=sys.stderr)
+              f"{args.out}; continue with --resume" if stop.on_disk else
+              f"interrupted before the first launch ended: nothing is on disk, {args.out} is "
+              "as it was", file=sys.stderr)
         raise SystemExit(130) from None
     bar.close()
     print(_rates(run))
@@ -87,6 +89,7 @@ def _report(run: Path, out: Path, args) -> None:
     if out.resolve() != run.resolve():
         _check_report_folder(out)
     out.mkdir(parents=True, exist_ok=True)
+    remove_stale(out, [p.name for p in _run_files(out)])
     agg = study_report.aggregates(study, results)
     paths = study_report.write(study, manifest, results, agg, out)
     for line in study_report.headline(study, agg):
