@@ -184,7 +184,8 @@ def _run(args) -> None:
     if args.rerun is not None:
         check_folder(args.rerun)
     check_not_inputs({"--out": args.out, "--history": args.history, "--rerun": args.rerun},
-                     [args.cases, args.building, args.record])
+                     [p for p in (args.cases, args.building, args.record)
+                      if p is not None and Path(p).is_file()])  # not a preset or record name
     if args.cases is None:
         if args.out is not None:
             raise InputError("--out is for --cases; a single run prints its peaks",
