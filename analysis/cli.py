@@ -389,8 +389,8 @@ def _view(args) -> None:
         raise InputError("no such recording file", source=args.rrd)
     with open(args.rrd, "rb") as f:
         if f.read(len(RRD_MAGIC)) != RRD_MAGIC:
-            raise InputError(f"not a Rerun recording (an .rrd file starts with {RRD_MAGIC!r}); "
-                             "write one with --rerun", source=args.rrd)
+            raise InputError(f"not a Rerun recording (an .rrd file starts with "
+                             f"{RRD_MAGIC.decode()}); write one with --rerun", source=args.rrd)
     _check_size(args.size)
     if args.screenshot is not None:
         _screenshot(args.rrd, args.screenshot, args.size)

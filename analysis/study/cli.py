@@ -12,8 +12,8 @@ from ..errors import InputError
 from ..files import check_folder, check_not_inputs, remove_stale
 from . import report as study_report
 from .config import Study, building_of, load_study
-from .run import (DEFAULT_CHUNK, OUR_FILES, Interrupted, Progress, StudyRun, chosen_runs, histories,
-                  load_results, run_study)
+from .run import (DEFAULT_CHUNK, OUR_FILES, Interrupted, Progress, StudyRun, chosen_runs,
+                  histories, load_results, run_study)
 
 
 def add_parser(commands, count) -> None:
