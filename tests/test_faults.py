@@ -192,7 +192,8 @@ def test_ctrl_c_in_run_cases_and_paper_is_one_line_and_writes_nothing(
 
 def test_report_works_from_another_folder(tmp_path, elcentro, capsys, monkeypatch):
     """The study file names its building file relative to itself; the report is asked for
-    from elsewhere, with the run's folder given relatively."""
+    from elsewhere, with the run's folder given relatively. A building file moved since is
+    named where it was looked for."""
     (tmp_path / "frame.toml").write_text("masses = [25000.0]\nstiffnesses = [1.0e7]\n"
                                          "base_mass = 25000.0\n")
     (tmp_path / "s.toml").write_text(textwrap.dedent(TINY.format(building='file = "frame.toml"',
@@ -203,6 +204,9 @@ def test_report_works_from_another_folder(tmp_path, elcentro, capsys, monkeypatc
     monkeypatch.chdir(tmp_path / "elsewhere")
     assert cli(["study", "report", "../out"]) == 0
     assert (tmp_path / "out" / "report.pdf").is_file()
+    capsys.readouterr()
+    (tmp_path / "frame.toml").rename(tmp_path / "moved.toml")  # the report says where it was
+    refused(["study", "report", "../out"], capsys, f"'{tmp_path / 'frame.toml'}' does not exist")
 
 
 # --- interrupts and messages -----------------------------------------------------------------
