@@ -121,7 +121,7 @@ def test_a_failed_start_leaves_no_claimed_folder(tmp_path, tiny, capsys, monkeyp
     """Bad input found while preparing, an error or Ctrl-C in the first launch: the folder
     is as it was (absent, or empty), so the same command can simply run again."""
     tiny.write_text(tiny.read_text().replace("duration = 2.0", "duration = 0.001"))
-    refused(["study", tiny, "--out", tmp_path / "out"], capsys, "needs two")
+    refused(["study", tiny, "--out", tmp_path / "out"], capsys, "shorter than the time step")
     assert not (tmp_path / "out").exists()
     tiny.write_text(tiny.read_text().replace("duration = 0.001", "duration = 2.0"))
 
