@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError
+from .errors import InputError, read_text
 
 try:
     import tomllib
@@ -108,34 +108,38 @@ def rigid_block(mass: float = 1000.0) -> Building:
 
 
 PRESETS = ("paper-4story[:m_b=<base mass kg>]", "paper-sdof:T=<period s>", "rigid-block[:m=<mass kg>]")
+# preset -> how it is made, its one parameter, and whether that must be given
+_PRESETS = {"paper-4story": (paper_4story, "m_b", False), "paper-sdof": (paper_sdof, "T", True),
+            "rigid-block": (rigid_block, "m", False)}
 
 
 def _preset(spec: str) -> Building:
     name, _, arg = spec.partition(":")
+    if name not in _PRESETS:
+        raise InputError(f"unknown building {spec!r}; presets are {', '.join(PRESETS)}, "
+                         "or give a building TOML file", source="--building")
+    make, key, needed = _PRESETS[name]
+    usage = PRESETS[list(_PRESETS).index(name)]
     params = {}
     for item in filter(None, arg.split(",")):
-        key, eq, value = item.partition("=")
+        given, eq, value = item.partition("=")
         try:
-            params[key.strip()] = float(value)
+            params[given.strip()] = float(value)
         except ValueError:
             raise InputError(f"parameter {item!r} of building {spec!r} is not KEY=NUMBER",
                              source="--building") from None
-    try:
-        if name == "paper-4story" and set(params) <= {"m_b"}:
-            return paper_4story(params.get("m_b", PAPER_BASE_MASS))
-        if name == "paper-sdof" and set(params) == {"T"}:
-            return paper_sdof(params["T"])
-        if name == "rigid-block" and set(params) <= {"m"}:
-            return rigid_block(params.get("m", 1000.0))
-    except InputError:
-        raise
-    raise InputError(f"unknown building {spec!r}; presets are {', '.join(PRESETS)}, "
-                     "or give a building TOML file", source="--building")
+    other = sorted(set(params) - {key})
+    if other:
+        raise InputError(f"building {spec!r}: {name} takes {key} only, not {other[0]!r} "
+                         f"({usage})", source="--building")
+    if needed and key not in params:
+        raise InputError(f"building {spec!r} needs {key} ({usage})", source="--building")
+    return make(params[key]) if key in params else make()
 
 
 def _from_toml(path: Path) -> Building:
     try:
-        data = tomllib.loads(path.read_text())
+        data = tomllib.loads(read_text(path))
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"not valid TOML: {exc}", source=str(path)) from None
     known = {"masses", "stiffnesses", "base_mass", "damping_ratio", "name"}

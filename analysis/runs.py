@@ -7,7 +7,9 @@ loaded once; all the cases of one building run in one kernel launch, whatever th
 """
 from __future__ import annotations
 
+import csv
 import dataclasses
+import io
 import math
 import numbers
 import time
@@ -26,16 +28,37 @@ from kernels.friction import MODELS
 from kernels.modal import phase_systems
 
 from .buildings import G, Building, load_building
-from .errors import InputError
+from .errors import InputError, read_text
 from .motions.records import G_STANDARD, Record, find_record, read_record
 from .reference import reference_response
 
 PEAK_COLUMNS = ("base_disp_max", "top_disp_max", "top_acc_max", "drift_max",
                 "base_disp_residual", "slip_time", "transitions", "reversals", "energy_error")
 _MODEL_NAMES = {name.lower(): name for name in MODELS}  # 'fm2' -> 'FM2', 'FIXED' -> 'fixed'
-# The parameters each model reads; the others are carried along but not checked.
-_FRICTION_FIELDS = {"fixed": (), "FM1": ("mu_d",), "FM2": ("mu_d", "mu_s"),
-                    "FM3": ("mu_d", "mu_s", "v_s", "delta")}
+
+
+@dataclass(frozen=True)
+class Bound:
+    """Where a parameter is physical: above `least`, or from it where it may equal it."""
+    least: float
+    inclusive: bool = False
+
+    def admits(self, x: float) -> bool:
+        return x >= self.least if self.inclusive else x > self.least
+
+    def __str__(self) -> str:
+        return f"{'>=' if self.inclusive else '>'} {self.least:g}"
+
+
+# The one rule set of the friction parameters, for `run` (each case) and `study` (the
+# support of each distribution, which samples mu_s as mu_ratio = mu_s / mu_d): sliding
+# friction and the Stribeck velocity and exponent positive, breakaway friction never below
+# sliding friction.
+FRICTION_BOUNDS = {"mu_d": Bound(0.0), "mu_ratio": Bound(1.0, inclusive=True),
+                   "v_s": Bound(0.0), "delta": Bound(0.0)}
+# The friction parameters each model reads; the others are carried along but not checked.
+MODEL_PARAMETERS = {"fixed": (), "FM1": ("mu_d",), "FM2": ("mu_d", "mu_ratio"),
+                    "FM3": ("mu_d", "mu_ratio", "v_s", "delta")}
 _TEXT_FIELDS = ("building", "record", "model", "units")
 
 Where = Callable[[str], str]  # field name -> what an error names: '--mu-d', 'cases.csv: row 3, ...'
@@ -76,11 +99,16 @@ class SimulationParams:
             raise InputError(f"mu_s is needed for {model} (the paper takes mu_s = 2 mu_d)",
                              source=where("mu_s"))
         optional = [f for f in ("duration", "dt") if getattr(params, f) is not None]
-        for field in ("scale", *optional, *_FRICTION_FIELDS[model]):
-            _require_positive(field, getattr(params, field), where)
-        if model in ("FM2", "FM3") and not params.mu_s >= params.mu_d:
-            raise InputError(f"mu_s = {params.mu_s!r} must be >= mu_d = {params.mu_d!r} "
-                             f"for {model}", source=where("mu_s"))
+        for field in ("scale", *optional):
+            _require(field, getattr(params, field), Bound(0.0), where)
+        for field in MODEL_PARAMETERS[model]:
+            if field == "mu_ratio":  # given as mu_s
+                _require("mu_s", params.mu_s, Bound(0.0), where)
+                if not FRICTION_BOUNDS[field].admits(params.mu_s / params.mu_d):
+                    raise InputError(f"mu_s = {params.mu_s!r} must be >= mu_d = "
+                                     f"{params.mu_d!r} for {model}", source=where("mu_s"))
+            else:
+                _require(field, getattr(params, field), FRICTION_BOUNDS[field], where)
         return params
 
 
@@ -88,26 +116,43 @@ CASE_COLUMNS = tuple(f.name for f in fields(SimulationParams))
 _DEFAULTS = SimulationParams()
 
 
-def _require_positive(field: str, value, where: Where) -> None:
+def _require(field: str, value, bound: Bound, where: Where) -> None:
     ok = (isinstance(value, numbers.Real) and not isinstance(value, bool)
-          and math.isfinite(value) and value > 0)
+          and math.isfinite(value) and bound.admits(value))
     if not ok:
-        raise InputError(f"{field} = {value!r} must be a finite number > 0", source=where(field))
+        raise InputError(f"{field} = {value!r} must be a finite number {bound}",
+                         source=where(field))
 
 
 # --- cases tables ----------------------------------------------------------------------------
 
 def read_cases(path) -> pd.DataFrame:
-    """A cases CSV as text cells ('' where empty); run_cases converts and checks them."""
+    """A cases CSV as text cells ('' where empty); run_cases converts and checks them.
+
+    Column names are compared as a flag would be (case, spaces and '-' for '_' ignored), so
+    that 'mu-d' and 'mu_d' are one column, given twice: refused, as is a row with more
+    fields than the header has names. Blank lines are skipped.
+    """
     try:
-        table = pd.read_csv(path, dtype=str, keep_default_na=False, skipinitialspace=True)
-    except pd.errors.EmptyDataError:
+        rows = [row for row in csv.reader(io.StringIO(read_text(path)), skipinitialspace=True)
+                if any(cell.strip() for cell in row)]
+    except csv.Error as exc:
+        raise InputError(f"not a readable CSV: {exc}", source=str(path)) from None
+    if not rows:
         raise InputError("the cases file is empty; its first line names the columns "
-                         f"({', '.join(CASE_COLUMNS)})", source=str(path)) from None
-    except pd.errors.ParserError as exc:
-        raise InputError(f"not a readable CSV: {' '.join(str(exc).split())}",
-                         source=str(path)) from None
-    return table.rename(columns=lambda c: c.strip().lower().replace("-", "_"))
+                         f"({', '.join(CASE_COLUMNS)})", source=str(path))
+    header = [name.strip().lower().replace("-", "_") for name in rows[0]]
+    for j, name in enumerate(header):
+        if name in header[:j]:
+            spellings = sorted({rows[0][header.index(name)].strip(), rows[0][j].strip()})
+            also = f" (as {' and '.join(map(repr, spellings))})" if len(spellings) > 1 else ""
+            raise InputError(f"duplicate column {name!r}{also}", source=str(path))
+    for i, row in enumerate(rows[1:], 1):
+        if len(row) > len(header):
+            raise InputError(f"row {i} has {len(row)} fields but the header names "
+                             f"{len(header)} columns", source=str(path))
+    return pd.DataFrame([row + [""] * (len(header) - len(row)) for row in rows[1:]],
+                        columns=header, dtype=str)
 
 
 def parse_cases(cases: pd.DataFrame, *, source: str, defaults: SimulationParams = _DEFAULTS

@@ -185,6 +185,10 @@ BAD_FLAGS = {
     "unknown model": (["--model", "FM4"], ["--model", "'FM4'"]),
     "unknown preset": (["--building", "paper-5story"], ["--building", "'paper-5story'"]),
     "preset bad parameter": (["--building", "paper-sdof:T=-1"], ["T = -1.0"]),
+    "paper-sdof without T": (["--building", "paper-sdof"],  # was "unknown building"
+                             ["--building", "'paper-sdof' needs T", "paper-sdof:T=<period s>"]),
+    "preset parameter of another": (["--building", "paper-4story:T=0.5"],
+                                    ["paper-4story takes m_b only, not 'T'"]),
 }
 
 
@@ -224,6 +228,12 @@ BAD_CASES = {
     "unknown building": ("building\nrigid-block\ntower\n", ["row 2, column building", "'tower'"]),
     "no rows": ("building,model\n", ["no rows"]),
     "empty file": ("", ["empty"]),
+    # one column given twice, once the names are read as flags are: one silently won
+    "duplicate after normalisation": ("mu-d,mu_d\n0.05,0.06\n",
+                                      ["duplicate column 'mu_d' (as 'mu-d' and 'mu_d')"]),
+    "duplicate column": ("scale,scale\n1,2\n", ["duplicate column 'scale'"]),  # not 'scale.1'
+    "row too long": ("building,model\nrigid-block,FM1\nrigid-block,FM1,0.05\n",  # was blamed
+                     ["row 2 has 3 fields but the header names 2 columns"]),  # on the model
 }
 
 
@@ -233,6 +243,20 @@ def test_bad_cases_file(record, tmp_path, capsys, text, fragments):
     cases.write_text(text)
     assert_refused(["run", "--cases", cases, "--out", tmp_path / "out.csv", "--record", record],
                    capsys, str(cases), *fragments)
+
+
+def test_latin1_cases_file_is_refused(record, tmp_path, capsys):
+    cases = tmp_path / "cases.csv"
+    cases.write_bytes("building,record\nrigid-block,Zürich\n".encode("latin-1"))
+    assert_refused(["run", "--cases", cases, "--out", tmp_path / "out.csv"], capsys,
+                   str(cases), "not UTF-8 text (byte 0xfc on line 2)")
+
+
+def test_cases_file_with_a_byte_order_mark_reads_its_first_column(tmp_path):
+    cases = tmp_path / "cases.csv"
+    cases.write_bytes(b"\xef\xbb\xbfbuilding,scale\nrigid-block,2\n")
+    table = runs.read_cases(cases)
+    assert list(table.columns) == ["building", "scale"] and table.loc[0, "scale"] == "2"
 
 
 def test_bad_flag_default_taken_by_a_row_names_the_flag(record, tmp_path, capsys):
