@@ -230,7 +230,7 @@ def test_config_errors_name_key_and_value(tmp_path, elcentro, old, new, message)
         study = load_study(path)
         load_records(study)  # files are read when the run starts, before any simulation
     assert message in str(err.value)
-    assert str(path) in str(err.value) or "no-such-record" in message
+    assert str(path) in str(err.value)
 
 
 def test_study_recording_holds_the_chosen_runs(tmp_path, random_study):

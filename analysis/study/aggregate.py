@@ -72,10 +72,11 @@ def _ratio_stats(values: pd.Series) -> pd.Series:
 
 def exceedances(results: pd.DataFrame, study: Study) -> pd.DataFrame:
     """Per simulation and limit state: the probability that the demand exceeds the capacity
-    (0/1 for a fixed capacity)."""
+    (0/1 for a fixed capacity). The demand is a magnitude: the peaks are, the residual base
+    displacement is signed (the side the base came to rest on) and is compared by its size."""
     frames = []
     for ls in study.limit_states:
-        p = fr.exceedance(results[ls.quantity].to_numpy(), ls.median, ls.beta)
+        p = fr.exceedance(np.abs(results[ls.quantity].to_numpy()), ls.median, ls.beta)
         frames.append(results[["model", "record", "level"]].assign(limit_state=ls.name,
                                                                    exceed=p))
     table = pd.concat(frames, ignore_index=True)

@@ -52,6 +52,9 @@ def _sims(text: str) -> list[int]:
 
 
 def _study(args) -> None:
+    if args.rerun_runs is not None and args.rerun is None:
+        raise InputError("--rerun-runs names the runs of a recording; give --rerun FILE.rrd",
+                         source="--rerun-runs")
     if args.target == "report":
         if args.folder is None:
             raise InputError("report needs the folder of a finished run: stickslip study "

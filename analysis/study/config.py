@@ -7,8 +7,11 @@ same rows.
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
+import math
+import os
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
@@ -16,11 +19,12 @@ import numpy as np
 import pandas as pd
 
 from ..buildings import Building, load_building
-from ..errors import InputError
+from ..errors import InputError, read_text
 from ..motions import intensity as im
 from ..motions.records import Record, find_record, read_record
 from ..motions.stochastic import RezaeianDK, generate
 from ..motions.suites import fema_p695
+from ..runs import FRICTION_BOUNDS, MODEL_PARAMETERS, blame
 from .sampling import Distribution, sample
 from .toml_table import Table, load_toml, non_negative, one_of, positive
 
@@ -38,6 +42,17 @@ RECORD_SUFFIXES = {".at2", ".dat", ".txt", ".csv", ".v2", ".v2c", ".smc", ".acc"
 PEAKS = ("base_disp_max", "top_disp_max", "top_acc_max", "drift_max", "base_disp_residual",
          "slip_time")
 DRIFT_RATIO = "drift_ratio_max"  # drift_max / storey_height, when the building gives one
+STOREY_PEAKS = ("top_disp_max", "top_acc_max", "drift_max", DRIFT_RATIO)  # NaN without storeys
+# Plausible intensity levels (in MEASURES' units) and Sa periods: well beyond any recorded
+# motion (PGA about 4 g, PGV about 3 m/s; Sa about 2.5 PGA on the 5 %-damped plateau), so
+# that they catch a slip of units (cm/s^2 for g, ms for s), not a rare motion. Sa periods:
+# those of the NGA-West2 ground-motion models. 'scale' levels are factors: not limited.
+LEVEL_LIMITS = {"pga": 5.0, "pgv": 5.0, "sa": 12.5}
+SA_PERIODS = (0.01, 10.0)
+# Memory at its peak (run, then the report's aggregates), measured with tracemalloc: 0.97 kB
+# per simulation at 48 000 simulations, 26 B per sample of a generated record (4 001 samples).
+BYTES_PER_SIMULATION = 1_000
+BYTES_PER_GENERATED_SAMPLE = 26
 
 
 @dataclass(frozen=True)
@@ -111,7 +126,7 @@ def load_study(path) -> Study:
     path = Path(path)
     if not path.is_file():
         raise InputError("study file does not exist", source=str(path))
-    return parse_study(path.read_text(), path)
+    return parse_study(read_text(path), path)
 
 
 def parse_study(text: str, path: Path) -> Study:
@@ -129,9 +144,66 @@ def parse_study(text: str, path: Path) -> Study:
     states = top.get("limit_state", list, [])
     top.done()
     study = Study(name, str(path), building, height, records, intensity, friction, (), text)
-    return replace(study, limit_states=tuple(
-        _limit_state(Table(s, f"{path}: [[limit_state]] {i + 1}", ("name", "quantity", "capacity")),
-                     study) for i, s in enumerate(states)))
+    limit_states = []
+    for i, s in enumerate(states, 1):
+        ls = _limit_state(Table(s, f"{path}: [[limit_state]] {i}", ("name", "quantity",
+                                                                     "capacity")), study)
+        taken = [j for j, other in enumerate(limit_states, 1) if other.name == ls.name]
+        if taken:
+            raise InputError(f"name = {ls.name!r} is already the name of [[limit_state]] "
+                             f"{taken[0]}", source=f"{path}: [[limit_state]] {i}")
+        limit_states.append(ls)
+    _require_plan_fits(study, len(records.suites) + len(records.files)  # a record at least
+                       + (records.stochastic.count if records.stochastic else 0),
+                       f"{path} [friction]")
+    return replace(study, limit_states=tuple(limit_states))
+
+
+def _simulations(study: Study, records: int) -> int:
+    """The plan's size: every record at every level, each friction sample under each model."""
+    f = study.friction
+    return records * len(study.intensity.levels) * f.samples * len(f.models)
+
+
+def _require_memory(need: float, what: str, source: str, fewer: str) -> None:
+    """Refuse, before building anything, what cannot fit in this machine's memory."""
+    try:
+        have = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (AttributeError, ValueError, OSError):  # no sysconf (Windows): nothing to compare
+        return
+    if need > have:
+        raise InputError(f"{what} need about {_bytes(need)} of memory and this machine has "
+                         f"{_bytes(have)}; give fewer {fewer}", source=source)
+
+
+def _require_plan_fits(study: Study, records: int, source: str) -> None:
+    n = _simulations(study, records)
+    _require_memory(n * BYTES_PER_SIMULATION, f"{_number(n)} simulations", source,
+                    "samples, levels or records")
+
+
+def _require_generation_fits(count: int, params: dict, source: str) -> None:
+    """Generated records must fit in memory: checked before their time grid is made."""
+    duration, dt = (params.get(k, RezaeianDK.__dataclass_fields__[k].default)
+                    for k in ("duration", "dt"))
+    if duration > 0 and dt > 0:  # else RezaeianDK says what is wrong
+        steps = duration / dt + 1
+        _require_memory(count * steps * BYTES_PER_GENERATED_SAMPLE,
+                        f"count x samples = {_number(count)} x {_number(int(steps))}", source,
+                        "records (count) or samples (duration / dt)")
+
+
+def _number(n: float) -> str:
+    """'52,800', or '6e+12' past a billion."""
+    return f"{n:,}" if n < 1e9 else f"{n:.3g}"
+
+
+def _bytes(n: float) -> str:
+    """'3.2 TB'."""
+    for unit, size in (("PB", 1e15), ("TB", 1e12), ("GB", 1e9), ("MB", 1e6)):
+        if n >= size:
+            return f"{n / size:.3g} {unit}"
+    return f"{n / 1e3:.3g} kB"
 
 
 def _building(t: Table, here: Path) -> tuple[str, float | None]:
@@ -143,6 +215,10 @@ def _building(t: Table, here: Path) -> tuple[str, float | None]:
     if (preset is None) == (file is None):
         raise InputError("give either preset (paper-4story, paper-sdof with T) or file "
                          "(a building TOML)", source=t.source)
+    if period is not None and preset != "paper-sdof":
+        raise InputError(f"T = {period!r} is only for preset = 'paper-sdof'; the periods of "
+                         f"{preset or file!r} follow from its masses and stiffnesses",
+                         source=t.source)
     if file is not None:
         spec = str(here / file)
     elif preset == "paper-sdof":
@@ -178,6 +254,7 @@ def _records(t: Table) -> RecordSet:
         seed = st.get("seed", int, 0, non_negative)
         params = {k: st.get(k, float) for k in RezaeianDK.__dataclass_fields__ if k in st.data}
         st.done()
+        _require_generation_fits(count, params, st.source)
         try:
             model = RezaeianDK(**params)
         except InputError as exc:
@@ -185,6 +262,9 @@ def _records(t: Table) -> RecordSet:
         stochastic = StochasticRecords(count, seed, model)
     duration = t.get("duration", float, None, positive)
     t.done()
+    if normalized and not suites:
+        raise InputError("normalized = true applies to suites, and none is given",
+                         source=t.source)
     if not (suites or files or stochastic):
         raise InputError("no records: give suites, files or a [records.stochastic] table",
                          source=t.source)
@@ -201,6 +281,15 @@ def _intensity(t: Table) -> Intensity:
                          source=t.source)
     if measure != "sa" and period is not None:
         raise InputError(f"period = {period!r} is only for measure = 'sa'", source=t.source)
+    if period is not None and not SA_PERIODS[0] <= period <= SA_PERIODS[1]:
+        raise t.error("period", f"s is outside {SA_PERIODS[0]:g}-{SA_PERIODS[1]:g} s, the "
+                      "periods at which Sa is defined (by the NGA-West2 models)")
+    limit = LEVEL_LIMITS.get(measure, math.inf)
+    for i, level in enumerate(levels):
+        if level > limit:
+            raise InputError(f"levels[{i}] = {level!r} {MEASURES[measure]} is above "
+                             f"{limit:g} {MEASURES[measure]}, beyond any recorded motion's "
+                             f"{measure}; is it in the wrong unit?", source=t.source)
     if len(set(levels)) != len(levels):
         raise t.error("levels", "lists a level twice")
     return Intensity(measure, tuple(sorted(levels)), period)
@@ -213,6 +302,9 @@ def _friction(t: Table) -> Friction:
             raise InputError(f"models[{i}] = {m!r} is not a friction model; use "
                              f"{', '.join(MODELS)}", source=t.source)
     models = (BASELINE,) + tuple(m for m in dict.fromkeys(models) if m != BASELINE)
+    if len(models) == 1:
+        raise t.error("models", f"compares nothing: a study needs at least one of FM2, FM3, "
+                      f"whose ratios to {BASELINE} (added if left out) are its answer")
     sampling = t.get("sampling", str, "latin-hypercube", one_of(*SAMPLINGS))
     samples = t.get("samples", int, check=positive)
     seed = t.get("seed", int, 0, non_negative)
@@ -223,13 +315,34 @@ def _friction(t: Table) -> Friction:
             raise InputError(f"missing key {key!r}", source=t.source)
         distributions[key] = Distribution.from_table(raw, t.child(key))
     t.done()
+    for key in dict.fromkeys(k for m in models for k in MODEL_PARAMETERS[m]):
+        _require_physical(key, distributions[key], models, t)
     return Friction(models, distributions, sampling, samples, seed)
+
+
+def _require_physical(key: str, dist: Distribution, models: tuple[str, ...], t: Table) -> None:
+    """Every value the distribution can draw within the parameter's physical range (the
+    rule set of `stickslip run`), else the truncation that puts it there. A continuous
+    distribution may end at a bound that excludes its value (a lognormal mu_d, or lower = 0):
+    it draws the end of its support with probability 0 (u = 0 exactly, 1 in 2^53)."""
+    bound = FRICTION_BOUNDS[key]
+    low, _ = dist.support()
+    if bound.admits(low) or (dist.kind != "fixed" and low == bound.least):
+        return
+    why = (" (mu_s >= mu_d, " if key == "mu_ratio" else " (") + \
+        f"for {', '.join(m for m in models if key in MODEL_PARAMETERS[m])})"
+    if dist.kind == "fixed":
+        raise InputError(f"{key} = {low!r} must be {bound}{why}", source=t.source)
+    raise InputError(f"{dist} takes values down to {low:g}, and {key} must be {bound}{why}; "
+                     f"truncate it with lower = {bound.least:g}", source=t.child(key))
 
 
 def _limit_state(t: Table, study: Study) -> LimitState:
     """capacity: a number, or {median, beta} for a lognormal capacity."""
     name = t.get("name", str)
     quantity = t.get("quantity", str, check=one_of(*study.quantities))
+    if quantity in STOREY_PEAKS and building_of(study).n == 0:
+        raise t.error("quantity", f"is not defined for {study.building}, which has no storeys")
     if isinstance(t.data.get("capacity"), dict):
         c = t.table("capacity", ("median", "beta"))
         median, beta = c.get("median", float, check=positive), c.get("beta", float, 0.0,
@@ -247,6 +360,16 @@ PLAN_COLUMNS = ("sim", "record", "record_name", "level", "scale", "sample", "mod
                 "mu_d", "mu_ratio", "mu_s", "v_s", "delta")
 
 
+def _naming_the_study(load):
+    """A record that cannot be found is named with the study file that asks for it."""
+    @functools.wraps(load)
+    def named(study: Study) -> list[Record]:
+        with blame(f"{study.source} [records]", "record"):
+            return load(study)
+    return named
+
+
+@_naming_the_study
 def load_records(study: Study) -> list[Record]:
     """The study's records, trimmed, in a fixed order: suites, files, stochastic."""
     rs = study.records
@@ -281,6 +404,7 @@ def plan(study: Study, records: list[Record]) -> pd.DataFrame:
     f = study.friction
     levels = study.intensity.levels
     n_r, n_l, n_s, n_m = len(records), len(levels), f.samples, len(f.models)
+    _require_plan_fits(study, n_r, f"{study.source} [records]")
     draws = sample(f.distributions, n_r * n_l * n_s, f.sampling, f.seed)
     scale = np.array([[im.scale_factor(study.intensity.measure, r, level, study.intensity.period)
                        for level in levels] for r in records])

@@ -71,10 +71,10 @@ def fit_lognormal(im, n, exceed) -> tuple[float, float]:
     A finite MLE with beta > 0 exists only if some stripe with an exceedance lies at a lower
     intensity than some stripe with a non-exceedance, and the exceedances grow with intensity
     on average. Otherwise the data do not determine the curve and (nan, nan) is returned:
-    with fewer than two levels; no exceedance anywhere (theta -> inf); every simulation
-    exceeded (theta -> 0); no overlap (all stripes below some level none exceeded, all above
-    it every one: beta -> 0, theta anywhere in between); exceedances flat or falling with
-    intensity (beta -> inf).
+    with no simulation at all (every n_j = 0) or fewer than two levels; no exceedance
+    anywhere (theta -> inf); every simulation exceeded (theta -> 0); no overlap (all stripes
+    below some level none exceeded, all above it every one: beta -> 0, theta anywhere in
+    between); exceedances flat or falling with intensity (beta -> inf).
     (nan, nan) also when the optimiser fails. fit_table gives the reason.
     """
     theta, beta, _ = _fit(*_stripes(im, n, exceed))
@@ -94,6 +94,8 @@ def _stripes(im, n, exceed) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 def _no_mle(ln_x, n, z) -> str:
     """Why the likelihood has no finite maximum, or '' when it has one."""
     exceeded, survived = ln_x[z > 0], ln_x[z < n]
+    if ln_x.size == 0:
+        return "no simulation has a value (the demand is NaN throughout)"
     if np.unique(ln_x).size < 2:
         return "fewer than two intensity levels"
     if exceeded.size == 0:

@@ -49,6 +49,14 @@ class Distribution:
                 raise InputError(f"{name} = {value!r} is not a finite number")
         self._check_parameters()
         self._check_truncation()
+        self._check_computable()
+
+    def _check_computable(self) -> None:
+        """Parameters at the edges of floating point (low = -1e308 and high = 1e308, a cov of
+        1e200 or 1e-200) give nan in the cdf or its inverse: refused, not sampled as nan."""
+        if self.kind != "fixed" and np.isnan([self._mass(), *self.ppf([0.0, 0.5, 1.0])]).any():
+            raise InputError(f"{self.untruncated()} cannot be computed in floating point: "
+                             "its parameters are too far apart in scale")
 
     def _check_parameters(self) -> None:
         p = dict(zip(PARAMETERS[self.kind], self.params))
@@ -89,10 +97,12 @@ class Distribution:
         beta = math.sqrt(math.log1p(cov * cov))  # std of ln X for this coefficient of variation
         return stats.lognorm(s=beta, scale=median)
 
+    @np.errstate(all="ignore")  # overflow to +-inf is right (cdf 0 or 1); nan is refused
     def _mass(self) -> float:
         F = self._scipy()
         return float(F.cdf(self.upper) - F.cdf(self.lower))
 
+    @np.errstate(all="ignore")  # as in _mass
     def ppf(self, u) -> np.ndarray:
         """The inverse cdf of the truncated distribution at u in [0, 1]."""
         u = np.asarray(u, dtype=float)
