@@ -20,19 +20,18 @@ from analysis.study import fragility as fr
 from analysis.study.config import load_records, load_study, parse_study
 
 STUDY = """
-name = "check"
+[friction]
+samples = 2
+mu_d = 0.05
+[intensity]
+measure = "pga"
+levels = [0.2, 0.4]
 [building]
 preset = "paper-4story"
 [records]
 files = ["{record}"]
 duration = 4.0
-[intensity]
-measure = "pga"
-levels = [0.2, 0.4]
-[friction]
-samples = 2
-mu_d = 0.05
-"""
+"""  # the friction first: most of the cases below change it
 
 
 def _write(tmp_path, text, record="", name="study.toml"):
