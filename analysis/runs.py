@@ -129,13 +129,13 @@ def _require(field: str, value, bound: Bound, where: Where) -> None:
 def read_cases(path) -> pd.DataFrame:
     """A cases CSV as text cells ('' where empty); run_cases converts and checks them.
 
-    Column names are compared as a flag would be (case, spaces and '-' for '_' ignored), so
-    that 'mu-d' and 'mu_d' are one column, given twice: refused, as is a row with more
-    fields than the header has names. Blank lines are skipped.
+    Column names are read as flags are (in any case, surrounding spaces dropped, '-' as '_'),
+    so 'mu-d' and 'mu_d' are one column, given twice: refused, as is a row with more fields
+    than the header has names. Blank lines are skipped.
     """
     try:
         rows = [row for row in csv.reader(io.StringIO(read_text(path)), skipinitialspace=True)
-                if any(cell.strip() for cell in row)]
+                if row and (len(row) > 1 or row[0].strip())]
     except csv.Error as exc:
         raise InputError(f"not a readable CSV: {exc}", source=str(path)) from None
     if not rows:

@@ -210,6 +210,14 @@ def test_building_toml_with_non_positive_values(record, tmp_path, capsys, key, v
     assert_refused(["run", "--building", path, "--record", record], capsys, str(path), fragment)
 
 
+def test_latin1_building_file_is_refused(record, tmp_path, capsys):
+    path = tmp_path / "frame.toml"
+    path.write_bytes('name = "Zürich"\nbase_mass = 470.0\nmasses = [350.2]\n'
+                     'stiffnesses = [573.6e3]\n'.encode("latin-1"))
+    assert_refused(["run", "--building", path, "--record", record], capsys, str(path),
+                   "not UTF-8 text (byte 0xfc on line 1)")
+
+
 def test_missing_record_says_how_to_give_one(capsys):
     assert_refused(["run"], capsys, "--record", "STICKSLIP_RECORDS", "records/")
 

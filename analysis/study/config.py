@@ -283,7 +283,7 @@ def _intensity(t: Table) -> Intensity:
         raise InputError(f"period = {period!r} is only for measure = 'sa'", source=t.source)
     if period is not None and not SA_PERIODS[0] <= period <= SA_PERIODS[1]:
         raise t.error("period", f"s is outside {SA_PERIODS[0]:g}-{SA_PERIODS[1]:g} s, the "
-                      "periods at which Sa is defined (by the NGA-West2 models)")
+                      "periods of the ground-motion models (NGA-West2); is it in the wrong unit?")
     limit = LEVEL_LIMITS.get(measure, math.inf)
     for i, level in enumerate(levels):
         if level > limit:
@@ -329,8 +329,8 @@ def _require_physical(key: str, dist: Distribution, models: tuple[str, ...], t: 
     low, _ = dist.support()
     if bound.admits(low) or (dist.kind != "fixed" and low == bound.least):
         return
-    why = (" (mu_s >= mu_d, " if key == "mu_ratio" else " (") + \
-        f"for {', '.join(m for m in models if key in MODEL_PARAMETERS[m])})"
+    readers = ", ".join(m for m in models if key in MODEL_PARAMETERS[m])
+    why = f" (mu_s >= mu_d, for {readers})" if key == "mu_ratio" else f" (for {readers})"
     if dist.kind == "fixed":
         raise InputError(f"{key} = {low!r} must be {bound}{why}", source=t.source)
     raise InputError(f"{dist} takes values down to {low:g}, and {key} must be {bound}{why}; "
