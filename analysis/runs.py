@@ -60,6 +60,9 @@ FRICTION_BOUNDS = {"mu_d": Bound(0.0), "mu_ratio": Bound(1.0, inclusive=True),
 MODEL_PARAMETERS = {"fixed": (), "FM1": ("mu_d",), "FM2": ("mu_d", "mu_ratio"),
                     "FM3": ("mu_d", "mu_ratio", "v_s", "delta")}
 _TEXT_FIELDS = ("building", "record", "model", "units")
+# The largest plausible PGA of a scaled record, g: well beyond any recorded motion (about
+# 4 g), so that it catches a factor or a level in the wrong unit, not a rare motion.
+PGA_LIMIT = 5.0
 
 Where = Callable[[str], str]  # field name -> what an error names: '--mu-d', 'cases.csv: row 3, ...'
 
@@ -313,8 +316,20 @@ def _plan(cases: list[SimulationParams], wheres: list[Where]) -> list[_Launch]:
         if key not in files:
             with blame(where("record"), "record"):
                 files[key] = read_record(find_record(p.record), dt=p.dt, units=p.units)
-        launches[p.building].add(row, key, _trimmed(files[key], p.duration, where))
+        record = _trimmed(files[key], p.duration, where)
+        require_plausible(p.scale * record.pga / G_STANDARD, f"scale = {p.scale!r}", record,
+                          where("scale"))
+        launches[p.building].add(row, key, record)
     return list(launches.values())
+
+
+def require_plausible(pga_g: float, what: str, record: Record, source: str) -> None:
+    """The scaled record's PGA within PGA_LIMIT (a relative 1e-12 above it is round-off: a
+    record scaled to exactly the limit lands within a few 1e-16 of it)."""
+    if pga_g > PGA_LIMIT * (1 + 1e-12):
+        raise InputError(f"{what} brings record {record.name!r} to a PGA of {pga_g:.3g} g, "
+                         f"above {PGA_LIMIT:g} g, beyond any recorded motion; is it in the "
+                         "wrong unit?", source=source)
 
 
 def _trimmed(record: Record, duration: float | None, where: Where) -> Record:

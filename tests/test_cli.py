@@ -181,6 +181,9 @@ BAD_FLAGS = {
     "delta negative": (["--model", "FM3", "--mu-s", "0.1", "--delta", "-1"],
                        ["--delta", "delta = -1.0"]),
     "scale zero": (["--scale", "0"], ["--scale", "scale = 0.0"]),
+    "scale past a plausible PGA": (["--scale", "20"],  # the record's 0.3 g to 6 g
+                                   ["--scale", "scale = 20.0 brings record 'pulse' to a PGA "
+                                    "of 6 g, above 5 g"]),
     "duration negative": (["--duration", "-5"], ["--duration", "duration = -5.0"]),
     "unknown model": (["--model", "FM4"], ["--model", "'FM4'"]),
     "unknown preset": (["--building", "paper-5story"], ["--building", "'paper-5story'"]),
@@ -208,6 +211,13 @@ def test_building_toml_with_non_positive_values(record, tmp_path, capsys, key, v
     path = tmp_path / "frame.toml"
     path.write_text("base_mass = 470.0\n" + "".join(f"{k} = {v}\n" for k, v in building.items()))
     assert_refused(["run", "--building", path, "--record", record], capsys, str(path), fragment)
+
+
+def test_a_record_scaled_to_the_plausible_limit_runs(record, capsys):
+    """5 g exactly (the pulse's 0.3 g times 5 / 0.3) is allowed, round-off and all."""
+    assert cli(["run", "--building", "rigid-block", "--record", record, "--scale",
+                repr(5.0 / 0.3)]) == 0
+    assert "PGA 5.000 g" in capsys.readouterr().out
 
 
 def test_latin1_building_file_is_refused(record, tmp_path, capsys):

@@ -17,7 +17,7 @@ from analysis.errors import InputError
 from analysis.runs import SimulationParams
 from analysis.study import aggregate
 from analysis.study import fragility as fr
-from analysis.study.config import load_records, load_study, parse_study
+from analysis.study.config import load_records, load_study, parse_study, plan
 
 STUDY = """
 [friction]
@@ -264,13 +264,32 @@ def test_implausible_intensities_are_refused(tmp_path, capsys, elcentro, case):
     refused(tmp_path, capsys, text, "[intensity]", *fragments, record=elcentro)
 
 
+def test_a_scale_factor_is_limited_by_the_pga_it_gives(tmp_path, elcentro):
+    """A factor has no range of its own; the scaled record's PGA has (checked in the plan,
+    once the records are read, before anything runs)."""
+    study = load_study(_write(tmp_path, _changed('measure = "pga"\nlevels = [0.2, 0.4]',
+                                                 'measure = "scale"\nlevels = [1.0, 200.0]'),
+                              record=elcentro))
+    with pytest.raises(InputError) as err:
+        plan(study, load_records(study))
+    assert str(err.value).startswith(f"{study.source} [intensity]: scale = 200 brings record "
+                                     "'elcentro_1940_s00e' to a PGA of ")
+    assert "above 5 g" in str(err.value)
+
+
+def test_a_pga_level_at_the_limit_makes_a_plan(tmp_path, elcentro):
+    study = load_study(_write(tmp_path, _changed("levels = [0.2, 0.4]", "levels = [5.0]"),
+                              record=elcentro))
+    assert len(plan(study, load_records(study))) == 2 * 3
+
+
 @pytest.mark.parametrize("intensity", ['measure = "pga"\nlevels = [5.0]',
                                        'measure = "pgv"\nlevels = [5.0]',
                                        'measure = "sa"\nperiod = 10.0\nlevels = [12.5]',
                                        'measure = "sa"\nperiod = 0.01\nlevels = [0.1]',
                                        'measure = "scale"\nlevels = [1000.0]'])
 def test_the_limits_themselves_are_accepted(tmp_path, elcentro, intensity):
-    """Inclusive limits; a scale factor is not an intensity and has none."""
+    """Inclusive limits; a scale factor is not an intensity and has none of its own."""
     text = _changed('measure = "pga"\nlevels = [0.2, 0.4]', intensity)
     load_study(_write(tmp_path, text, record=elcentro))
 

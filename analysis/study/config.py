@@ -21,10 +21,10 @@ import pandas as pd
 from ..buildings import Building, load_building
 from ..errors import InputError, read_text
 from ..motions import intensity as im
-from ..motions.records import Record, find_record, read_record
+from ..motions.records import G_STANDARD, Record, find_record, read_record
 from ..motions.stochastic import RezaeianDK, generate
 from ..motions.suites import fema_p695
-from ..runs import FRICTION_BOUNDS, MODEL_PARAMETERS, blame
+from ..runs import FRICTION_BOUNDS, MODEL_PARAMETERS, PGA_LIMIT, blame, require_plausible
 from .sampling import Distribution, sample
 from .toml_table import Table, load_toml, non_negative, one_of, positive
 
@@ -46,8 +46,9 @@ STOREY_PEAKS = ("top_disp_max", "top_acc_max", "drift_max", DRIFT_RATIO)  # NaN 
 # Plausible intensity levels (in MEASURES' units) and Sa periods: well beyond any recorded
 # motion (PGA about 4 g, PGV about 3 m/s; Sa about 2.5 PGA on the 5 %-damped plateau), so
 # that they catch a slip of units (cm/s^2 for g, ms for s), not a rare motion. Sa periods:
-# those of the NGA-West2 ground-motion models. 'scale' levels are factors: not limited.
-LEVEL_LIMITS = {"pga": 5.0, "pgv": 5.0, "sa": 12.5}
+# those of the NGA-West2 ground-motion models. 'scale' levels are factors, limited by the
+# PGA they give, as every scaled record is (in plan).
+LEVEL_LIMITS = {"pga": PGA_LIMIT, "pgv": 5.0, "sa": 2.5 * PGA_LIMIT}
 SA_PERIODS = (0.01, 10.0)
 # Memory at its peak (run, then the report's aggregates), measured with tracemalloc: 0.97 kB
 # per simulation at 48 000 simulations, 26 B per sample of a generated record (4 001 samples).
@@ -408,6 +409,7 @@ def plan(study: Study, records: list[Record]) -> pd.DataFrame:
     draws = sample(f.distributions, n_r * n_l * n_s, f.sampling, f.seed)
     scale = np.array([[im.scale_factor(study.intensity.measure, r, level, study.intensity.period)
                        for level in levels] for r in records])
+    _require_plausible_scaling(study, records, scale)
     r, l, s, m = (a.ravel() for a in np.indices((n_r, n_l, n_s, n_m)))
     draw = (r * n_l + l) * n_s + s
     table = pd.DataFrame({
@@ -419,6 +421,16 @@ def plan(study: Study, records: list[Record]) -> pd.DataFrame:
     table["mu_s"] = np.where(table["model"] == BASELINE, table["mu_d"],
                              table["mu_d"] * table["mu_ratio"])
     return table[list(PLAN_COLUMNS)]
+
+
+def _require_plausible_scaling(study: Study, records: list[Record], scale: np.ndarray) -> None:
+    """No record scaled past PGA_LIMIT, whatever the measure (scale[record, level])."""
+    pga_g = scale * np.array([r.pga for r in records])[:, None] / G_STANDARD
+    i, j = np.unravel_index(np.argmax(pga_g), pga_g.shape)
+    measure = study.intensity.measure
+    unit = "" if measure == "scale" else f" {MEASURES[measure]}"
+    require_plausible(pga_g[i, j], f"{measure} = {study.intensity.levels[j]:g}{unit}",
+                      records[i], f"{study.source} [intensity]")
 
 
 def describe(study: Study) -> dict:
