@@ -98,7 +98,11 @@ def paper_sdof(period: float) -> Building:
     if not (math.isfinite(period) and period > 0):
         raise InputError(f"T = {period!r} must be a positive period in seconds", source="paper-sdof")
     m = 25_000.0
-    k = m * (2.0 * math.pi / period) ** 2
+    omega = 2.0 * math.pi / period
+    k = m * omega * omega  # inf past 1e308, not OverflowError as ** raises
+    if not 0 < k < math.inf:
+        raise InputError(f"T = {period!r} s makes the storey stiffness {k:g} N/m, which a "
+                         "float cannot hold; give a period in seconds", source="paper-sdof")
     return Building(f"paper-sdof:T={period:g}", (m,), (k,), m, 0.05)
 
 

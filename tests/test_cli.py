@@ -188,6 +188,10 @@ BAD_FLAGS = {
     "unknown model": (["--model", "FM4"], ["--model", "'FM4'"]),
     "unknown preset": (["--building", "paper-5story"], ["--building", "'paper-5story'"]),
     "preset bad parameter": (["--building", "paper-sdof:T=-1"], ["T = -1.0"]),
+    "period past floating point": (["--building", "paper-sdof:T=1e-200"],  # OverflowError
+                                   ["T = 1e-200 s makes the storey stiffness inf N/m"]),
+    "period to a zero stiffness": (["--building", "paper-sdof:T=1e200"],  # named stiffnesses[0]
+                                   ["T = 1e+200 s makes the storey stiffness 0 N/m"]),
     "paper-sdof without T": (["--building", "paper-sdof"],  # was "unknown building"
                              ["--building", "'paper-sdof' needs T", "paper-sdof:T=<period s>"]),
     "preset parameter of another": (["--building", "paper-4story:T=0.5"],
