@@ -213,6 +213,26 @@ def test_a_study_compares_fm2_or_fm3_with_fm1(tmp_path, capsys, elcentro, models
         parse_study(text.replace("{record}", str(elcentro)), tmp_path / "stored.toml")
 
 
+def test_study_report_refuses_a_study_of_fm1_alone(tmp_path, capsys, elcentro):
+    """`study report` parses the study's stored text again: a run whose text says FM1 alone
+    (edited here, as no such run can be made now) is refused with the same line."""
+    import json
+    text = _changed('preset = "paper-4story"', 'preset = "rigid-block"').replace(
+        "duration = 4.0", "duration = 1.0")
+    out = tmp_path / "out"
+    assert main(["study", str(_write(tmp_path, text, record=elcentro)), "--out", str(out)]) == 0
+    manifest = json.loads((out / "study.json").read_text())
+    manifest["config"]["text"] = manifest["config"]["text"].replace(
+        "samples = 2", 'samples = 2\nmodels = ["FM1"]')
+    (out / "study.json").write_text(json.dumps(manifest))
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as exit:
+        main(["study", "report", str(out)])
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert exit.value.code == 2 and len(lines) == 1, lines
+    assert "models = ['FM1'] compares nothing" in lines[0]
+
+
 # --- keys that were ignored ------------------------------------------------------------------
 
 IGNORED = {
