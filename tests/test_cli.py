@@ -184,10 +184,21 @@ BAD_FLAGS = {
     "delta negative": (["--model", "FM3", "--mu-s", "0.1", "--delta", "-1"],
                        ["--delta", "delta = -1.0"]),
     "scale zero": (["--scale", "0"], ["--scale", "scale = 0.0"]),
+    "scale past a plausible PGA": (["--scale", "20"],  # the record's 0.3 g to 6 g
+                                   ["--scale", "scale = 20.0 brings record 'pulse' to a PGA "
+                                    "of 6 g, above 5 g"]),
     "duration negative": (["--duration", "-5"], ["--duration", "duration = -5.0"]),
     "unknown model": (["--model", "FM4"], ["--model", "'FM4'"]),
     "unknown preset": (["--building", "paper-5story"], ["--building", "'paper-5story'"]),
     "preset bad parameter": (["--building", "paper-sdof:T=-1"], ["T = -1.0"]),
+    "period past floating point": (["--building", "paper-sdof:T=1e-200"],  # OverflowError
+                                   ["T = 1e-200 s makes the storey stiffness inf N/m"]),
+    "period to a zero stiffness": (["--building", "paper-sdof:T=1e200"],  # named stiffnesses[0]
+                                   ["T = 1e+200 s makes the storey stiffness 0 N/m"]),
+    "paper-sdof without T": (["--building", "paper-sdof"],  # was "unknown building"
+                             ["--building", "'paper-sdof' needs T", "paper-sdof:T=<period s>"]),
+    "preset parameter of another": (["--building", "paper-4story:T=0.5"],
+                                    ["paper-4story takes m_b only, not 'T'"]),
 }
 
 
@@ -209,6 +220,21 @@ def test_building_toml_with_non_positive_values(record, tmp_path, capsys, key, v
     assert_refused(["run", "--building", path, "--record", record], capsys, str(path), fragment)
 
 
+def test_a_record_scaled_to_the_plausible_limit_runs(record, capsys):
+    """5 g exactly (the pulse's 0.3 g times 5 / 0.3) is allowed, round-off and all."""
+    assert cli(["run", "--building", "rigid-block", "--record", record, "--scale",
+                repr(5.0 / 0.3)]) == 0
+    assert "PGA 5 g at scale" in capsys.readouterr().out
+
+
+def test_latin1_building_file_is_refused(record, tmp_path, capsys):
+    path = tmp_path / "frame.toml"
+    path.write_bytes('name = "Zürich"\nbase_mass = 470.0\nmasses = [350.2]\n'
+                     'stiffnesses = [573.6e3]\n'.encode("latin-1"))
+    assert_refused(["run", "--building", path, "--record", record], capsys, str(path),
+                   "not UTF-8 text (byte 0xfc on line 1)")
+
+
 def test_missing_record_says_how_to_give_one(capsys):
     assert_refused(["run"], capsys, "--record", "STICKSLIP_RECORDS", "records/")
 
@@ -227,6 +253,12 @@ BAD_CASES = {
     "unknown building": ("building\nrigid-block\ntower\n", ["row 2, column building", "'tower'"]),
     "no rows": ("building,model\n", ["no rows"]),
     "empty file": ("", ["empty"]),
+    # one column given twice, once the names are read as flags are: one silently won
+    "duplicate after normalisation": ("mu-d,mu_d\n0.05,0.06\n",
+                                      ["duplicate column 'mu_d' (as 'mu-d' and 'mu_d')"]),
+    "duplicate column": ("scale,scale\n1,2\n", ["duplicate column 'scale'"]),  # not 'scale.1'
+    "row too long": ("building,model\nrigid-block,FM1\nrigid-block,FM1,0.05\n",  # was blamed
+                     ["row 2 has 3 fields but the header names 2 columns"]),  # on the model
 }
 
 
@@ -236,6 +268,20 @@ def test_bad_cases_file(record, tmp_path, capsys, text, fragments):
     cases.write_text(text)
     assert_refused(["run", "--cases", cases, "--out", tmp_path / "out.csv", "--record", record],
                    capsys, str(cases), *fragments)
+
+
+def test_latin1_cases_file_is_refused(record, tmp_path, capsys):
+    cases = tmp_path / "cases.csv"
+    cases.write_bytes("building,record\nrigid-block,Zürich\n".encode("latin-1"))
+    assert_refused(["run", "--cases", cases, "--out", tmp_path / "out.csv"], capsys,
+                   str(cases), "not UTF-8 text (byte 0xfc on line 2)")
+
+
+def test_cases_file_with_a_byte_order_mark_reads_its_first_column(tmp_path):
+    cases = tmp_path / "cases.csv"
+    cases.write_bytes(b"\xef\xbb\xbfbuilding,scale\nrigid-block,2\n")
+    table = runs.read_cases(cases)
+    assert list(table.columns) == ["building", "scale"] and table.loc[0, "scale"] == "2"
 
 
 def test_bad_flag_default_taken_by_a_row_names_the_flag(record, tmp_path, capsys):
