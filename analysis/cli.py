@@ -33,8 +33,8 @@ from .motions.records import G_STANDARD, PLAUSIBLE_PGA_G, find_record  # noqa: E
 from .paper import reproduce as paper  # noqa: E402
 from .study import cli as cli_study  # noqa: E402
 from .runs import (  # noqa: E402
-    BENCH_BUILDING, BENCH_DURATION, BENCH_RECORD, CASE_COLUMNS, LaunchReport, SimulationParams,
-    SingleRun, benchmark, blame, parse_cases, read_cases, run_single, simulate)
+    BENCH_BUILDING, BENCH_DURATION, BENCH_RECORD, CASE_COLUMNS, PGA_LIMIT, LaunchReport,
+    SimulationParams, SingleRun, benchmark, blame, parse_cases, read_cases, run_single, simulate)
 
 # (column, label, unit) of the single-run table
 PEAK_LINES = (
@@ -87,8 +87,9 @@ def _parser() -> argparse.ArgumentParser:
         "the flags' values.")
     _add_case_flags(run)
     run.add_argument("--accept-high-pga", action="store_true",
-                     help=f"run a record whose PGA is above {PLAUSIBLE_PGA_G:g} g (a shake-table "
-                     "signal; refused otherwise as a wrong unit or layout); needs --units")
+                     help=f"run a record whose PGA is above {PLAUSIBLE_PGA_G:g} g, or scaled past "
+                     f"{PGA_LIMIT:g} g (a shake-table signal; refused otherwise as a wrong unit "
+                     "or layout); needs --units")
     run.add_argument("--cases", metavar="FILE.csv", help="run every row of this CSV file")
     run.add_argument("--out", metavar="RESULTS.csv", help="where --cases writes its results")
     run.add_argument("--history", metavar="FILE.csv",

@@ -227,6 +227,15 @@ def test_a_record_scaled_to_the_plausible_limit_runs(record, capsys):
     assert "PGA 5 g at scale" in capsys.readouterr().out
 
 
+def test_a_shake_table_signal_past_the_limit_runs_only_when_accepted(record, capsys):
+    """6 g (the pulse's 0.3 g times 20) is refused as beyond any recorded motion, unless the
+    user states the units and passes --accept-high-pga (a shake-table signal)."""
+    argv = ["run", "--building", "rigid-block", "--record", record, "--scale", 20]
+    assert_refused(argv, capsys, "--scale", "PGA of 6 g, above 5 g")
+    assert cli(argv + ["--units", "g", "--accept-high-pga"]) == 0
+    assert "PGA 6 g at scale 20" in capsys.readouterr().out
+
+
 def test_latin1_building_file_is_refused(record, tmp_path, capsys):
     path = tmp_path / "frame.toml"
     path.write_bytes('name = "Zürich"\nbase_mass = 470.0\nmasses = [350.2]\n'
