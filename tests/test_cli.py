@@ -136,9 +136,16 @@ def test_bench_json_reports_each_model_and_its_error_against_the_reference(elcen
     assert cli(["bench", "--record", elcentro, "--n", 4, "--check", 1, "--json"]) == 0
     lines = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
     assert [line["model"] for line in lines] == ["FM1", "FM2", "FM3"]
+    keys = {"model", "n", "sims_per_s", "compile_s", "run_s", "max_rel_err", "check_n",
+            "check_s", "building", "record", "duration", "seed"}  # the README's list
     for line in lines:
-        assert line["n"] == 4 and line["sims_per_s"] > 0 and line["compile_s"] >= 0
-        assert line["max_rel_err"] < 1e-3, line
+        assert set(line) == keys, line
+        assert (line["n"], line["check_n"], line["duration"], line["seed"]) == (4, 1, 30.0, 0)
+        assert line["building"] == "paper-4story"
+        assert line["sims_per_s"] == pytest.approx(4 / line["run_s"], rel=1e-9)
+        # the engine's accuracy at its default 2 substeps: at most 8.5e-5 (README, Accuracy
+        # and bench); 3e-4 allowed. An error of 0 would mean the check compared nothing.
+        assert 0 < line["max_rel_err"] < 3e-4, line
 
 
 # --- bad input: exit code 2, one line naming the field or file and the value -------------------

@@ -145,26 +145,32 @@ def test_energy_balance_closes_to_1e_6_of_the_input(elcentro30):
     assert np.all(res.peaks["energy_error"] < 1e-6), res.peaks["energy_error"]
 
 
-CASES = [  # (model, mu_d, mu_s, v_s, intensity factor)
-    (FM1, 0.05, 0.05, 0.08, 1.0), (FM2, 0.05, 0.10, 0.0423, 1.0), (FM3, 0.05, 0.10, 0.0423, 1.0),
-    (FM2, 0.02, 0.05, 0.0423, 2.0), (FM3, 0.10, 0.15, 0.08, 0.5), (FIXED, 0.05, 0.05, 0.08, 1.0),
+CASES = [  # (model, mu_d, mu_s, v_s, delta, intensity factor)
+    (FM1, 0.05, 0.05, 0.08, 1.0, 1.0), (FM2, 0.05, 0.10, 0.0423, 1.0, 1.0),
+    (FM3, 0.05, 0.10, 0.0423, 1.0, 1.0), (FM2, 0.02, 0.05, 0.0423, 1.0, 2.0),
+    (FM3, 0.10, 0.15, 0.08, 1.0, 0.5), (FIXED, 0.05, 0.05, 0.08, 1.0, 1.0),
+    # FM3 off the paper's delta = 1: computing |v / v_s|^delta as |v / v_s| moves the peaks of
+    # these two by 1.5-9 %
+    (FM3, 0.05, 0.10, 0.0423, 0.5, 1.0), (FM3, 0.05, 0.10, 0.0423, 2.0, 1.0),
 ]
 
 
-def test_peaks_agree_with_the_reference_solver_to_0_1_percent(elcentro30):
+def test_peaks_agree_with_the_reference_solver_to_3e_4(elcentro30):
+    # Measured: at most 8.2e-5 (FM3, delta = 2, base displacement) over these runs and the
+    # four peaks, as the README's accuracy table says for 2 substeps; 3e-4 allowed.
     rec = elcentro30
     b = paper_4story()
     c = np.array(CASES)
     res = simulate(b, rec.acc, rec.dt, c[:, 0], mu_d=c[:, 1], mu_s=c[:, 2], v_s=c[:, 3],
-                   scale=c[:, 4])
+                   delta=c[:, 4], scale=c[:, 5])
     names = {FIXED: "fixed", FM1: "FM1", FM2: "FM2", FM3: "FM3"}
-    for i, (model, mu_d, mu_s, v_s, IF) in enumerate(CASES):
+    for i, (model, mu_d, mu_s, v_s, delta, IF) in enumerate(CASES):
         ref = reference_response(b.M_f, b.K_f, b.C_f, b.base_mass, rec.acc * IF, rec.dt,
-                                 names[model], mu_d, mu_s, v_s, 1.0)
+                                 names[model], mu_d, mu_s, v_s, delta)
         for name in PEAKS:
             if model == FIXED and name == "base_disp_max":
                 continue
-            assert res.peaks[name][i] == pytest.approx(getattr(ref, name), rel=1e-3), (CASES[i], name)
+            assert res.peaks[name][i] == pytest.approx(getattr(ref, name), rel=3e-4), (CASES[i], name)
         assert res.peaks["transitions"][i] == ref.transitions, CASES[i]
 
 

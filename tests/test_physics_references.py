@@ -1,0 +1,200 @@
+"""Answers checked against references from outside the code under test: closed forms and
+quadratures of the physics, random-process theory, a plain likelihood maximisation.
+
+Each test names its reference and the error measured against it; the tolerances sit a few
+times above that error, so that a wrong law, frequency or fit fails them.
+"""
+import math
+
+import numpy as np
+import pytest
+from scipy import integrate, optimize, stats
+
+from analysis.buildings import G, rigid_block
+from analysis.motions.stochastic import RezaeianDK, generate
+from analysis.reference import reference_response
+from analysis.study.fragility import fit_lognormal
+from analysis.study.sampling import Distribution, sample
+from kernels.batch import Batch, PackedRecords, run_batch
+from kernels.friction import FM3
+from kernels.modal import phase_systems
+
+# --- FM3 on a rigid block under a constant ground acceleration ----------------------------------
+#
+# m (u_b'' + a0) = -F with a0 > mu_s g: the block slides from t = 0 in the direction -1 and
+# never stops, so its speed w = |v_b| obeys the Stribeck law of eq. 3 alone,
+#     dw/dt = A(w) = a0 - g (mu_d + (mu_s - mu_d) exp(-(w / v_s)^delta)),
+# whence t(W) = int_0^W dw / A(w) and the distance slid x(W) = int_0^W w dw / A(w)
+# (an impulse balance and a work balance, by quadrature). At the end T, t(W) = T.
+# a0 just above mu_s g keeps the block in the Stribeck range (w / v_s from 0 to 15), where
+# delta = 0.5, 1 and 2 differ by 1-3 % in W and x.
+
+MU_D, MU_S, V_S, A0, DT, T = 0.05, 0.10, 0.0423, 1.2, 0.01, 1.0
+
+
+def block_slide(delta: float) -> tuple[float, float]:
+    """(W, x): the block's speed and distance slid at T, by quadrature."""
+    def rate(w):
+        return A0 - G * (MU_D + (MU_S - MU_D) * math.exp(-(w / V_S) ** delta))
+
+    def quad(f, W):
+        return integrate.quad(f, 0.0, W, epsabs=1e-14, epsrel=1e-13, limit=200)[0]
+
+    W = optimize.brentq(lambda W: quad(lambda w: 1.0 / rate(w), W) - T, 1e-9, 10.0, xtol=1e-15)
+    return W, quad(lambda w: w / rate(w), W)
+
+
+# Measured: the engine's W and x within 1.4e-4 and 2.7e-4 at delta = 0.5 (the law's slope is
+# infinite at w = 0 there), within 3e-8 and 5e-8 at delta = 1 and 2.
+@pytest.mark.parametrize("delta, rel", [(0.5, 1e-3), (1.0, 2e-7), (2.0, 2e-7)])
+def test_fm3_rigid_block_slides_as_the_stribeck_law_integrates(delta, rel):
+    W, x = block_slide(delta)
+    b = rigid_block(1000.0)
+    batch = Batch(np.array([FM3]), np.array([MU_D]), np.array([MU_S]), np.array([V_S]),
+                  np.array([delta]), np.zeros(1, int), np.ones(1))
+    res = run_batch(phase_systems(b.M_f, b.K_f, b.C_f, b.base_mass),
+                    PackedRecords.pack([(np.full(round(T / DT) + 1, A0), DT)]), batch, history=[0])
+    assert res.peaks["transitions"][0] == 1
+    assert -res.histories[0]["base_vel"][-1] == pytest.approx(W, rel=rel)
+    assert -res.peaks["base_disp_residual"][0] == pytest.approx(x, rel=rel)
+    assert res.peaks["base_disp_max"][0] == pytest.approx(x, rel=rel)
+
+
+@pytest.mark.parametrize("delta", [0.5, 2.0])
+def test_fm3_reference_solver_slides_as_the_stribeck_law_integrates(delta):
+    # The reference solver (DOP853 at rtol 1e-10) against the same quadrature: measured 1e-9.
+    W, x = block_slide(delta)
+    empty = np.zeros((0, 0))
+    res = reference_response(empty, empty, empty, 1000.0, np.full(round(T / DT) + 1, A0), DT,
+                             "FM3", MU_D, mu_s=MU_S, v_s=V_S, delta=delta)
+    assert -res.state(T)[1] == pytest.approx(W, rel=1e-8)
+    assert -res.base_disp_residual == pytest.approx(x, rel=1e-8)
+
+
+# --- the stochastic motions' frequency content ------------------------------------------------------
+#
+# Inside the window of the filter's memory the filter frequency barely moves, so around a time t
+# the unit-variance noise is the stationary displacement response of an oscillator (w_f, zeta_f)
+# to white noise: its spectrum is S(w) ~ 1 / ((w_f^2 - w^2)^2 + (2 zeta_f w_f w)^2). The
+# envelope only scales it; the high-pass filter multiplies S by |H|^2 = w^4 / (w^2 + w_c^2)^2.
+# For a stationary Gaussian process Rice's formula gives the rate of zero up-crossings,
+#     nu = sqrt(l2 / l0) / (2 pi),  l_k = int w^k S |H|^2 dw,
+# and Wiener-Khinchin the correlation at lag tau, rho(tau) = int S |H|^2 cos(w tau) dw / l0.
+
+SEEDS = 200  # records: the up-crossing rate over a 3 s window is then within ~1 % (measured)
+
+
+def spectrum(model: RezaeianDK, f: float):
+    """(w, S |H|^2) on a grid fine enough for the integrals (a few 1e-5)."""
+    w = np.linspace(1e-6, 400.0 * f, 400001)
+    wf, wc = 2 * math.pi * f, 2 * math.pi * model.f_c
+    S = 1.0 / ((wf * wf - w * w) ** 2 + (2 * model.zeta_f * wf * w) ** 2)
+    return w, S * w ** 4 / (w * w + wc * wc) ** 2
+
+
+def rice_rate(model: RezaeianDK, f: float) -> float:
+    w, S = spectrum(model, f)
+    return math.sqrt(np.trapezoid(w * w * S, w) / np.trapezoid(S, w)) / (2 * math.pi)
+
+
+def correlation(model: RezaeianDK, f: float, tau: float) -> float:
+    w, S = spectrum(model, f)
+    return np.trapezoid(S * np.cos(w * tau), w) / np.trapezoid(S, w)
+
+
+def records(model: RezaeianDK) -> np.ndarray:
+    return np.array([r.acc for r in generate(model, SEEDS, seed=3)])
+
+
+def upcrossings_per_s(acc: np.ndarray, dt: float, t0: float, t1: float) -> float:
+    a = acc[:, round(t0 / dt):round(t1 / dt) + 1]
+    return np.count_nonzero((a[:, :-1] < 0) & (a[:, 1:] >= 0)) / (len(acc) * (t1 - t0))
+
+
+def sample_correlation(acc: np.ndarray, lag: int, i0: int, i1: int) -> float:
+    a, b = acc[:, i0:i1], acc[:, i0 + lag:i1 + lag]
+    return np.sum(a * b) / math.sqrt(np.sum(a * a) * np.sum(b * b))
+
+
+@pytest.mark.parametrize("f_mid, f_c", [(5.0, 0.2), (3.0, 0.0)])
+def test_stochastic_upcrossing_rate_at_t_mid_is_rices_rate_of_f_mid(f_mid, f_c):
+    # Measured over three sets of 200 records: within 1.3 % of Rice's rate; 4 % allowed.
+    model = RezaeianDK(f_mid=f_mid, f_c=f_c, duration=25.0, d5_95=10.0, t_mid=10.0)
+    rate = upcrossings_per_s(records(model), model.dt, model.t_mid - 1.5, model.t_mid + 1.5)
+    assert rate == pytest.approx(rice_rate(model, f_mid), rel=0.04)
+
+
+def test_stochastic_filter_frequency_drifts_at_f_slope():
+    # The up-crossing rate in 1 s windows from 3 s to 18 s, against Rice's rate of the filter
+    # frequency f_mid + f_slope (t - t_mid) there: the fitted slope within 8 % of Rice's
+    # (measured 1.1-2.5 % over three seed sets), the rate at t_mid within 4 % (measured 0.6 %).
+    model = RezaeianDK(f_mid=5.0, f_slope=-0.2, duration=25.0, d5_95=10.0, t_mid=10.0)
+    acc = records(model)
+    t = np.arange(3.0, 18.5, 1.0)
+    measured = [upcrossings_per_s(acc, model.dt, s - 0.5, s + 0.5) for s in t]
+    expected = [rice_rate(model, model.f_mid + model.f_slope * (s - model.t_mid)) for s in t]
+    slope, at_mid = np.polyfit(t - model.t_mid, measured, 1)
+    rice_slope, rice_mid = np.polyfit(t - model.t_mid, expected, 1)
+    assert slope == pytest.approx(rice_slope, rel=0.08)
+    assert at_mid == pytest.approx(rice_mid, rel=0.04)
+
+
+@pytest.mark.parametrize("zeta_f", [0.1, 0.3, 0.6])
+def test_stochastic_filter_damping_sets_the_correlation_half_a_period_apart(zeta_f):
+    # rho at half a damped period is -0.75, -0.41 and -0.16 for zeta_f = 0.1, 0.3, 0.6 (with
+    # the 0.2 Hz high-pass): measured within 0.014 over three seed sets; 0.04 allowed.
+    model = RezaeianDK(zeta_f=zeta_f, duration=25.0, d5_95=10.0, t_mid=10.0)
+    lag = round(0.5 / (model.f_mid * math.sqrt(1 - zeta_f ** 2)) / model.dt)
+    i0, i1 = round((model.t_mid - 1.5) / model.dt), round((model.t_mid + 1.5) / model.dt)
+    measured = sample_correlation(records(model), lag, i0, i1)
+    assert measured == pytest.approx(correlation(model, model.f_mid, lag * model.dt), abs=0.04)
+
+
+# --- the fragility fit is the binomial likelihood's maximum ----------------------------------------
+
+def binomial_mle(im, n, z) -> tuple[float, float]:
+    """Maximise sum_j ln Binomial(z_j; n_j, Phi(ln(x_j / theta) / beta)) by Nelder-Mead, from
+    the middle of the levels: written for this test, without the code's start or gradient."""
+    def negative(params):
+        p = stats.norm.cdf((np.log(im) - params[0]) / math.exp(params[1]))
+        return -stats.binom.logpmf(z, n, p).sum()
+    best = optimize.minimize(negative, [np.log(im).mean(), math.log(0.5)], method="Nelder-Mead",
+                             options={"xatol": 1e-10, "fatol": 1e-12, "maxiter": 10000})
+    assert best.success
+    return math.exp(best.x[0]), math.exp(best.x[1])
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_fragility_fit_is_the_plain_binomial_maximum(seed):
+    # Few simulations per stripe (10-20, as a small study has), so that the least-squares
+    # probit line the fit starts from lies 1-9 % (theta) and 8-35 % (beta) away from the
+    # maximum. Measured agreement with Nelder-Mead: 9e-6 in theta, 3e-5 in beta; 1e-4 allowed.
+    rng = np.random.default_rng(seed)
+    im = np.array([0.1, 0.2, 0.3, 0.45, 0.6, 0.8, 1.0])
+    n = rng.integers(10, 21, im.size)
+    z = rng.binomial(n, stats.norm.cdf(np.log(im / 0.4) / 0.5))
+    theta, beta = fit_lognormal(im, n, z)
+    expected = binomial_mle(im, n, z)
+    assert (theta, beta) == pytest.approx(expected, rel=1e-4)
+
+
+# --- the Latin hypercube: one sample per stratum, anywhere in it ----------------------------------
+
+def test_latin_hypercube_jitters_each_sample_uniformly_inside_its_stratum():
+    # u = (stratum + U) / n with U uniform on [0, 1): the position n u - stratum of each sample
+    # inside its stratum is uniform. Kolmogorov-Smirnov over 400 samples per column: a
+    # correct sampler fails at p < 1e-4 once in 10 000 seeds; one that puts every sample at
+    # the middle (or the edge) of its stratum gives p ~ 0.
+    n = 400
+    dists = {"a": Distribution("uniform", (0.0, 1.0)), "b": Distribution("normal", (0.0, 1.0)),
+             "c": Distribution("lognormal", (0.05, 0.3), lower=0.02)}
+    cdfs = {"a": stats.uniform.cdf, "b": stats.norm.cdf,
+            "c": lambda x: ((stats.lognorm.cdf(x, math.sqrt(math.log1p(0.09)), scale=0.05)
+                             - stats.lognorm.cdf(0.02, math.sqrt(math.log1p(0.09)), scale=0.05))
+                            / stats.lognorm.sf(0.02, math.sqrt(math.log1p(0.09)), scale=0.05))}
+    frame = sample(dists, n, "latin-hypercube", seed=5)
+    for name, cdf in cdfs.items():
+        u = n * cdf(frame[name].to_numpy())
+        inside = u - np.floor(u)
+        assert np.array_equal(np.sort(np.floor(u).astype(int)), np.arange(n)), name
+        assert stats.kstest(inside, "uniform").pvalue > 1e-4, name
