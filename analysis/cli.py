@@ -391,9 +391,8 @@ def _view(args) -> None:
 
 def _progress_bar(launch: LaunchReport, width: int = 40) -> None:
     done = width * launch.index // launch.total
-    end = "\n" if launch.index == launch.total else ""
-    print(f"\rlaunches [{'#' * done}{'.' * (width - done)}] {launch.index}/{launch.total}",
-          end=end, file=sys.stderr, flush=True)
+    cli_study.progress_line(f"launches [{'#' * done}{'.' * (width - done)}] "
+                            f"{launch.index}/{launch.total}", last=launch.index == launch.total)
 
 
 def _grid_text(title: str, grid: paper.Grid) -> str:

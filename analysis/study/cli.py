@@ -122,7 +122,7 @@ def _rates(run: StudyRun) -> str:
 
 
 class ProgressBar:
-    """Simulations done, rate and time left, on one line of stderr."""
+    """Simulations done, rate and time left, on stderr (see progress_line)."""
 
     def __init__(self, width: int = 30):
         self.width, self.done, self.total, self._shown = width, 0, 0, False
@@ -132,12 +132,22 @@ class ProgressBar:
         filled = self.width * p.done // p.total
         rate = p.computed / p.seconds if p.seconds > 0 else 0.0
         left = (p.total - p.done) / rate if rate else float("nan")
-        print(f"\rsimulations [{'#' * filled}{'.' * (self.width - filled)}] {p.done}/{p.total}"
-              f"  {rate:,.0f}/s  {_clock(left)} left ", end="", file=sys.stderr, flush=True)
+        progress_line(f"simulations [{'#' * filled}{'.' * (self.width - filled)}] "
+                      f"{p.done}/{p.total}  {rate:,.0f}/s  {_clock(left)} left")
 
     def close(self) -> None:
-        if self._shown:
+        if self._shown and sys.stderr.isatty():
             print(file=sys.stderr)
+
+
+def progress_line(text: str, last: bool = False) -> None:
+    """One update of a progress display on stderr. A terminal redraws it in place (\\r, the
+    line ended when `last`); a file or a pipe gets one whole line per update, so that a log
+    reads as a list of states instead of one line of carriage returns."""
+    if sys.stderr.isatty():
+        print(f"\r{text} ", end="\n" if last else "", file=sys.stderr, flush=True)
+    else:
+        print(text, file=sys.stderr, flush=True)
 
 
 def _clock(seconds: float) -> str:
