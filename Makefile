@@ -3,7 +3,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test bench clean
+.PHONY: demo test bench mutate clean
 
 # Real records (the paper's El Centro among them) are read from outside the project.
 STICKSLIP_RECORDS ?= $(CURDIR)/../shared/records
@@ -25,6 +25,16 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/stickslip bench
+
+# Mutation testing (not part of `make test`; hours for everything on 2 cores):
+# `make mutate MUTATE="--only sampling,kernels"` picks targets, `--sample N` draws N mutants each.
+MUTATE_STAMP := $(VENV)/.mutate-installed
+$(MUTATE_STAMP): $(STAMP)
+	$(BIN)/python -m pip install --quiet -e '.[test,mutate]'
+	touch $(MUTATE_STAMP)
+
+mutate: $(MUTATE_STAMP)
+	$(BIN)/python tests/mutation/run.py $(MUTATE)
 
 clean:
 	rm -rf $(VENV) build *.egg-info

@@ -82,12 +82,14 @@ def block_events(acc, dt, mu_d, mu_s, g=G):
     return events
 
 
-def test_rigid_block_breaks_away_when_a_ramp_reaches_mu_g_and_slides_as_a_cubic():
+@pytest.mark.parametrize("mu_s", [None, 0.3])
+def test_rigid_block_breaks_away_when_a_ramp_reaches_mu_g_and_slides_as_a_cubic(mu_s):
     # ug'' = j t: the block holds until j t1 = mu g, then ub'' = -j t + mu g, so
     # ub(t) = -(j / 6) (t - t1)^3 (closed form) and it never stops while ug'' grows.
+    # FM1 breaks away at mu_d whatever mu_s it is handed (eq. 1).
     j, mu, dt = 2.0, 0.1, 0.01
     acc = j * dt * np.arange(301)
-    res = simulate(rigid_block(1000.0), acc, dt, FM1, mu_d=mu, history=[0])
+    res = simulate(rigid_block(1000.0), acc, dt, FM1, mu_d=mu, mu_s=mu_s, history=[0])
     t1 = mu * G / j
     h = res.histories[0]
     assert transition_times(h) == pytest.approx([t1], abs=1e-10)

@@ -11,6 +11,8 @@ import pytest
 from scipy import integrate, optimize, stats
 
 from analysis.buildings import G, rigid_block
+from analysis.motions import intensity
+from analysis.motions.records import read_record
 from analysis.motions.stochastic import RezaeianDK, generate
 from analysis.reference import reference_response
 from analysis.study.fragility import fit_lognormal
@@ -198,3 +200,18 @@ def test_latin_hypercube_jitters_each_sample_uniformly_inside_its_stratum():
         inside = u - np.floor(u)
         assert np.array_equal(np.sort(np.floor(u).astype(int)), np.arange(n)), name
         assert stats.kstest(inside, "uniform").pvalue > 1e-4, name
+
+
+# --- units: the conversions against the defined constants -----------------------------------------
+
+@pytest.mark.parametrize("units, factor", [("g", 9.80665), ("cm/s^2", 0.01), ("m/s^2", 1.0)])
+def test_record_units_convert_by_the_defined_constants(tmp_path, units, factor):
+    # 1 g = 9.80665 m/s^2 exactly (standard gravity, 3rd CGPM 1901), 1 cm/s^2 = 0.01 m/s^2:
+    # literals here, so that a wrong constant in the code (which other tests import) fails.
+    path = tmp_path / "record.txt"
+    path.write_text(f"# dt = 0.02, units = {units}\n1.0 -0.5\n0.25\n")
+    record = read_record(path)
+    assert record.acc.tolist() == pytest.approx([factor, -0.5 * factor, 0.25 * factor], rel=1e-15)
+    assert record.dt == 0.02 and record.duration == pytest.approx(0.04, rel=1e-15)
+    assert record.pga == pytest.approx(factor, rel=1e-15)
+    assert intensity.measure("pga", record) == pytest.approx(factor / 9.80665, rel=1e-15)
