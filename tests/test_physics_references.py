@@ -215,3 +215,11 @@ def test_record_units_convert_by_the_defined_constants(tmp_path, units, factor):
     assert record.dt == 0.02 and record.duration == pytest.approx(0.04, rel=1e-15)
     assert record.pga == pytest.approx(factor, rel=1e-15)
     assert intensity.measure("pga", record) == pytest.approx(factor / 9.80665, rel=1e-15)
+
+
+def test_monte_carlo_samples_are_not_stratified():
+    # Independent uniforms leave a stratum of 1/n empty with probability (1 - 1/n)^n ~ 1/e:
+    # about 147 of 400 (standard deviation ~7); a stratified sampler leaves none.
+    frame = sample({"a": Distribution("uniform", (0.0, 1.0))}, 400, "monte-carlo", seed=5)
+    empty = 400 - np.unique(np.floor(frame["a"].to_numpy() * 400)).size
+    assert 100 < empty < 200
