@@ -223,3 +223,10 @@ def test_monte_carlo_samples_are_not_stratified():
     frame = sample({"a": Distribution("uniform", (0.0, 1.0))}, 400, "monte-carlo", seed=5)
     empty = 400 - np.unique(np.floor(frame["a"].to_numpy() * 400)).size
     assert 100 < empty < 200
+
+
+@pytest.mark.parametrize("method", ["monte-carlo", "latin-hypercube"])
+def test_a_single_sample_is_drawn(method):
+    # n = 1 is one stratum, the whole [0, 1): one value inside the distribution's support
+    frame = sample({"a": Distribution("uniform", (0.02, 0.08))}, 1, method, seed=5)
+    assert len(frame) == 1 and 0.02 <= frame["a"].iloc[0] <= 0.08
