@@ -11,6 +11,7 @@ import pytest
 from scipy import integrate, optimize, stats
 
 from analysis.buildings import G, rigid_block
+from analysis.errors import InputError
 from analysis.motions import intensity
 from analysis.motions.records import read_record
 from analysis.motions.stochastic import RezaeianDK, generate
@@ -152,6 +153,22 @@ def test_stochastic_filter_damping_sets_the_correlation_half_a_period_apart(zeta
     assert measured == pytest.approx(correlation(model, model.f_mid, lag * model.dt), abs=0.04)
 
 
+@pytest.mark.parametrize("f, gain", [(0.2, 0.5), (1.0, 25.0 / 26.0), (0.05, 1.0 / 17.0)])
+def test_stochastic_high_pass_has_the_critically_damped_gain(f, gain):
+    # u'' of u'' + 2 w_c u' + w_c^2 u = x: the transfer s^2 / (s + w_c)^2 has the gain
+    # (f / f_c)^2 / (1 + (f / f_c)^2), one half at the corner. A sine through the filter,
+    # its amplitude fitted (sine and cosine by least squares) over the last 40 s, the start-up
+    # transient gone: measured 1.3e-5 below (the first-order hold); 1e-4 allowed.
+    from analysis.motions.stochastic import _high_pass
+    model = RezaeianDK(f_c=0.2)
+    t = np.arange(0.0, 200.0, model.dt)
+    out = _high_pass(np.sin(2 * math.pi * f * t), model)
+    late = t > 160.0
+    basis = np.column_stack([np.sin(2 * math.pi * f * t[late]), np.cos(2 * math.pi * f * t[late])])
+    amplitude = np.hypot(*np.linalg.lstsq(basis, out[late], rcond=None)[0])
+    assert amplitude == pytest.approx(gain, rel=1e-4)
+
+
 # --- the fragility fit is the binomial likelihood's maximum ----------------------------------------
 
 def binomial_mle(im, n, z) -> tuple[float, float]:
@@ -178,6 +195,49 @@ def test_fragility_fit_is_the_plain_binomial_maximum(seed):
     theta, beta = fit_lognormal(im, n, z)
     expected = binomial_mle(im, n, z)
     assert (theta, beta) == pytest.approx(expected, rel=1e-4)
+
+
+def test_fragility_likelihood_gradient_is_the_likelihoods_slope():
+    # The gradient the optimiser is handed, against central differences of the likelihood it
+    # comes with (step 1e-5: measured agreement 1.5e-11, the differences' rounding; 1e-9 allowed).
+    from analysis.study.fragility import _negative_log_likelihood
+    ln_x, n = np.log([0.1, 0.3, 0.6, 1.0]), np.full(4, 20.0)
+    z = np.array([1.0, 6.0, 12.0, 17.0])
+    h = 1e-5
+    for point in (np.log([0.5, 0.6]), np.log([0.2, 1.5])):
+        _, gradient = _negative_log_likelihood(point, ln_x, n, z)
+        numeric = [(_negative_log_likelihood(point + step, ln_x, n, z)[0]
+                    - _negative_log_likelihood(point - step, ln_x, n, z)[0]) / (2 * h)
+                   for step in np.eye(2) * h]
+        np.testing.assert_allclose(gradient, numeric, rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("ratio, fitted", [(9.5, True), (10.5, False)])
+def test_a_median_up_to_10x_the_highest_level_is_reported(ratio, fitted):
+    # The documented limit (README, fragility.csv): a median more than 10x the highest level
+    # is too far an extrapolation to report. Expected counts of a curve at 9.5x and 10.5x
+    # (beta = 1.5: enough exceedances at the levels that the fit recovers it to 1e-15).
+    im = np.linspace(0.1, 1.0, 10)
+    n = np.full(10, 1000.0)
+    theta, beta = fit_lognormal(im, n, n * stats.norm.cdf(np.log(im / ratio) / 1.5))
+    assert math.isfinite(theta) == fitted
+    if fitted:
+        assert (theta, beta) == pytest.approx((9.5, 1.5), rel=1e-6)
+
+
+def test_no_fit_gives_no_interval_even_where_resamples_could_be_fitted():
+    # Exceedances that fall with intensity on the whole: no maximum (beta -> inf), so no
+    # curve and no interval, though some resamples of the 12 records happen to rise.
+    import pandas as pd
+    from analysis.study.fragility import fit_table
+    rng = np.random.default_rng(1)
+    table = pd.DataFrame([dict(record=r, level=level, exceed=float(rng.random() < p), model="FM1")
+                          for r in range(12) for level, p in ((0.2, 0.5), (0.4, 0.45), (0.8, 0.4))
+                          for _ in range(4)])
+    fit = fit_table(table, "level", "exceed", ["model"]).iloc[0]
+    assert "do not grow" in fit["note"] and fit["boot_fits"] > 0
+    assert np.isnan(fit[["theta", "beta", "theta_p05", "theta_p95", "beta_p05", "beta_p95"]]
+                    .to_numpy(float)).all()
 
 
 # --- the Latin hypercube: one sample per stratum, anywhere in it ----------------------------------
@@ -230,3 +290,14 @@ def test_a_single_sample_is_drawn(method):
     # n = 1 is one stratum, the whole [0, 1): one value inside the distribution's support
     frame = sample({"a": Distribution("uniform", (0.02, 0.08))}, 1, method, seed=5)
     assert len(frame) == 1 and 0.02 <= frame["a"].iloc[0] <= 0.08
+
+
+def test_a_time_column_gives_its_spacing_and_a_falling_one_is_refused(tmp_path):
+    # dt from a time column is its uniform spacing; a column that ends before it starts is
+    # refused, naming the line of its last time.
+    path = tmp_path / "record.txt"
+    path.write_text("Time[s] Accel[g]\n0.00 1\n0.005 2\n0.010 -1\n")
+    assert read_record(path).dt == pytest.approx(0.005, rel=1e-12)
+    path.write_text("Time[s] Accel[g]\n0.00 1\n0.01 2\n-0.01 3\n")
+    with pytest.raises(InputError, match="line 4: time -0.01 is not after the first time 0.0"):
+        read_record(path)

@@ -69,6 +69,7 @@ def test_paired_ratios_are_each_model_over_fm1_in_the_same_pair(study):
     # same record, level and friction sample, then take the statistics per level.
     _, out, results = study
     table = pd.read_csv(out / "ratios.csv")
+    assert set(table["model"]) == {"FM2", "FM3"}  # FM1 is the baseline, not a ratio
     pairs = results.set_index(["record", "level", "sample", "model"])[QUANTITIES]
     checked = 0
     for (level, model), rows in table.groupby(["level", "model"]):
@@ -86,6 +87,9 @@ def test_paired_ratios_are_each_model_over_fm1_in_the_same_pair(study):
             assert row["mean"] == pytest.approx(finite.mean(), rel=1e-12)
             assert row["p84"] == pytest.approx(np.percentile(finite, 84), rel=1e-12)
             assert row["above_1"] == pytest.approx(np.mean(finite > 1.0), abs=1e-12)
+            # over the positive ratios: a base that slid under FM1 may stick under FM2 (ratio 0)
+            positive = finite[finite > 0]
+            assert row["dispersion"] == pytest.approx(np.std(np.log(positive), ddof=1), rel=1e-12)
             checked += 1
     assert checked >= 4 * 2 * 3  # the base of a light shaking may not slide under FM1
 
@@ -104,3 +108,35 @@ def test_fragility_median_is_the_binomial_maximum_of_the_stripe_counts(study):
         assert fits.loc[model, "theta"] == pytest.approx(theta, rel=1e-4), model
         assert fits.loc[model, "beta"] == pytest.approx(beta, rel=1e-4), model
         assert fits.loc[model, "n"] == len(rows) == 4 * 4 * 6
+
+
+def test_summary_is_each_peaks_distribution_per_model_and_level(study):
+    # summary.csv by hand: count, mean, median, percentiles, zeros (a base that never slid),
+    # and the dispersion: the standard deviation (n - 1) of ln over the positive values.
+    _, out, results = study
+    table = pd.read_csv(out / "summary.csv").set_index(["model", "level", "quantity"])
+    zeros = 0
+    for (model, level), rows in results.groupby(["model", "level"]):
+        for q in QUANTITIES:
+            x = rows[q].to_numpy()
+            row = table.loc[(model, level, q)]
+            positive = x[x > 0]
+            assert (row["count"], row["zeros"]) == (x.size, np.count_nonzero(x == 0))
+            assert row["mean"] == pytest.approx(x.mean(), rel=1e-12)
+            assert row["median"] == pytest.approx(np.median(x), rel=1e-12)
+            assert row["p16"] == pytest.approx(np.percentile(x, 16), rel=1e-12, abs=1e-300)
+            assert row["dispersion"] == pytest.approx(np.std(np.log(positive), ddof=1), rel=1e-12)
+            zeros += row["zeros"]
+    assert len(table) == 3 * 4 * len(QUANTITIES) + 3 * 4 * 2  # and residual, slip time
+    assert zeros > 0, "the lightest level should leave some bases stuck"
+
+
+def test_distribution_of_a_few_values_by_hand():
+    # Two positive values and two zeros: dispersion std(ln [1, e], n - 1) = sqrt(1/2); one
+    # positive value has no dispersion.
+    from analysis.study.aggregate import distribution
+    stats = distribution(pd.Series([0.0, 1.0, 0.0, np.e]))
+    assert (stats["count"], stats["zeros"]) == (4, 2)
+    assert stats["dispersion"] == pytest.approx(np.sqrt(0.5), rel=1e-15)
+    assert stats["mean"] == pytest.approx((1 + np.e) / 4, rel=1e-15)
+    assert np.isnan(distribution(pd.Series([0.0, 2.0]))["dispersion"])
