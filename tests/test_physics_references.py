@@ -65,13 +65,14 @@ def test_fm3_rigid_block_slides_as_the_stribeck_law_integrates(delta, rel):
 
 @pytest.mark.parametrize("delta", [0.5, 2.0])
 def test_fm3_reference_solver_slides_as_the_stribeck_law_integrates(delta):
-    # The reference solver (DOP853 at rtol 1e-10) against the same quadrature: measured 1e-9.
+    # The reference solver (DOP853 at rtol 1e-10) against the same quadrature: measured 8e-12
+    # (delta = 0.5) and 6e-15 (delta = 2); 5e-11 allowed.
     W, x = block_slide(delta)
     empty = np.zeros((0, 0))
     res = reference_response(empty, empty, empty, 1000.0, np.full(round(T / DT) + 1, A0), DT,
                              "FM3", MU_D, mu_s=MU_S, v_s=V_S, delta=delta)
-    assert -res.state(T)[1] == pytest.approx(W, rel=1e-8)
-    assert -res.base_disp_residual == pytest.approx(x, rel=1e-8)
+    assert -res.state(T)[1] == pytest.approx(W, rel=5e-11)
+    assert -res.base_disp_residual == pytest.approx(x, rel=5e-11)
 
 
 # --- the stochastic motions' frequency content ------------------------------------------------------
