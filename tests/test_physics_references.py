@@ -293,12 +293,18 @@ def test_a_single_sample_is_drawn(method):
     assert len(frame) == 1 and 0.02 <= frame["a"].iloc[0] <= 0.08
 
 
-def test_a_time_column_gives_its_spacing_and_a_falling_one_is_refused(tmp_path):
-    # dt from a time column is its uniform spacing; a column that ends before it starts is
-    # refused, naming the line of its last time.
+def test_a_time_column_gives_its_spacing_and_a_bad_one_is_refused(tmp_path):
+    # dt from a time column is its uniform spacing; a column that does not rise, or not
+    # evenly, is refused, naming the line and the times.
     path = tmp_path / "record.txt"
     path.write_text("Time[s] Accel[g]\n0.00 1\n0.005 2\n0.010 -1\n")
     assert read_record(path).dt == pytest.approx(0.005, rel=1e-12)
     path.write_text("Time[s] Accel[g]\n0.00 1\n0.01 2\n-0.01 3\n")
     with pytest.raises(InputError, match="line 4: time -0.01 is not after the first time 0.0"):
+        read_record(path)
+    path.write_text("Time[s] Accel[g]\n0.00 1\n0.00 2\n")
+    with pytest.raises(InputError, match="line 3: time 0.0 is not after the first time 0.0"):
+        read_record(path)
+    path.write_text("Time[s] Accel[g]\n0.00 1\n0.01 2\n0.025 3\n0.03 4\n")
+    with pytest.raises(InputError, match="line 4: time 0.025 after 0.01 breaks the uniform"):
         read_record(path)

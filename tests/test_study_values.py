@@ -11,6 +11,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from scipy import stats
+
 from analysis.cli import main
 from analysis.study.config import load_records, load_study
 from test_physics_references import binomial_mle
@@ -117,7 +119,7 @@ def test_summary_is_each_peaks_distribution_per_model_and_level(study):
     table = pd.read_csv(out / "summary.csv").set_index(["model", "level", "quantity"])
     zeros = 0
     for (model, level), rows in results.groupby(["model", "level"]):
-        for q in QUANTITIES:
+        for q in QUANTITIES + ["base_disp_residual", "slip_time"]:  # the residual is signed
             x = rows[q].to_numpy()
             row = table.loc[(model, level, q)]
             positive = x[x > 0]
@@ -127,7 +129,7 @@ def test_summary_is_each_peaks_distribution_per_model_and_level(study):
             assert row["p16"] == pytest.approx(np.percentile(x, 16), rel=1e-12, abs=1e-300)
             assert row["dispersion"] == pytest.approx(np.std(np.log(positive), ddof=1), rel=1e-12)
             zeros += row["zeros"]
-    assert len(table) == 3 * 4 * len(QUANTITIES) + 3 * 4 * 2  # and residual, slip time
+    assert len(table) == 3 * 4 * (len(QUANTITIES) + 2)
     assert zeros > 0, "the lightest level should leave some bases stuck"
 
 
@@ -140,3 +142,16 @@ def test_distribution_of_a_few_values_by_hand():
     assert stats["dispersion"] == pytest.approx(np.sqrt(0.5), rel=1e-15)
     assert stats["mean"] == pytest.approx((1 + np.e) / 4, rel=1e-15)
     assert np.isnan(distribution(pd.Series([0.0, 2.0]))["dispersion"])
+
+
+def test_sensitivity_is_spearmans_rho_with_each_sampled_parameter(study):
+    # sensitivity.csv against scipy's Spearman correlation, per model and level, for the
+    # sampled parameters only (mu_d and mu_ratio; v_s and delta are fixed in this study).
+    _, out, results = study
+    table = pd.read_csv(out / "sensitivity.csv")
+    assert set(table["parameter"]) == {"mu_d", "mu_ratio"}
+    for row in table.itertuples():
+        group = results[(results["model"] == row.model) & (results["level"] == row.level)]
+        rho = stats.spearmanr(group[row.quantity], group[row.parameter]).statistic
+        assert row.rho == pytest.approx(rho, rel=1e-12, nan_ok=True), row
+        assert row.count == len(group) == 4 * 6

@@ -54,7 +54,7 @@ TARGETS = (
            ("_TO_SI", "Record.duration", "Record.time", "Record.pga", "Record.scaled",
             "Record.trimmed", "read_record", "_read_knet", "_time_and_values", "_dt_in",
             "_resolve_dt", "_resolve_units"),
-           ("tests/test_records.py",)),
+           ("tests/test_records.py", "tests/test_physics_references.py")),
     Target("intensity", "analysis/motions/intensity.py",
            ("pga", "pgv", "sa", "arias", "arias_time", "measure", "scale_factor", "_velocity",
             "_cumulative_arias", "_oscillator_displacement", "_filtered"),
