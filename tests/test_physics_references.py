@@ -241,6 +241,26 @@ def test_no_fit_gives_no_interval_even_where_resamples_could_be_fitted():
                     .to_numpy(float)).all()
 
 
+def test_bca_interval_follows_efron_and_tibshiranis_formulas():
+    # Efron & Tibshirani (1993), eqs. 14.10, 14.14 and 14.15, written out here: the interval
+    # is the bootstrap's percentiles at Phi(z0 + (z0 + z_a) / (1 - a (z0 + z_a))), with the
+    # bias correction z0 = Phi^-1(share of replicates below the estimate) and the acceleration
+    # a = sum (mean - theta_i)^3 / (6 (sum (mean - theta_i)^2)^1.5) of a skewed jackknife.
+    from analysis.study.fragility import bca_interval
+    boot = np.random.default_rng(4).gamma(2.0, 1.0, 4000)
+    estimate, jackknife = 1.7, np.array([0.2, 0.25, 0.3, 0.3, 0.35, 1.5])
+    d = jackknife.mean() - jackknife
+    a = (d ** 3).sum() / (6 * ((d ** 2).sum()) ** 1.5)
+    z0 = stats.norm.ppf(np.mean(boot < estimate))
+    z = stats.norm.ppf([0.05, 0.95])
+    expected = np.percentile(boot, 100 * stats.norm.cdf(z0 + (z0 + z) / (1 - a * (z0 + z))))
+    np.testing.assert_allclose(bca_interval(boot, estimate, jackknife), expected, rtol=1e-12)
+    # every replicate above the estimate: half a replicate is counted below, so z0 stays finite
+    z0 = stats.norm.ppf(0.5 / boot.size)
+    expected = np.percentile(boot, 100 * stats.norm.cdf(z0 + (z0 + z) / (1 - a * (z0 + z))))
+    np.testing.assert_allclose(bca_interval(boot, -1.0, jackknife), expected, rtol=1e-12)
+
+
 # --- the Latin hypercube: one sample per stratum, anywhere in it ----------------------------------
 
 def test_latin_hypercube_jitters_each_sample_uniformly_inside_its_stratum():
