@@ -255,6 +255,11 @@ def test_bca_interval_follows_efron_and_tibshiranis_formulas():
     z = stats.norm.ppf([0.05, 0.95])
     expected = np.percentile(boot, 100 * stats.norm.cdf(z0 + (z0 + z) / (1 - a * (z0 + z))))
     np.testing.assert_allclose(bca_interval(boot, estimate, jackknife), expected, rtol=1e-12)
+    # replicates equal to the estimate count half below (mid-rank, as for the estimate itself)
+    tied = np.repeat([1.0, 2.0, 3.0], [300, 500, 200])
+    z0 = stats.norm.ppf((300 + 0.5 * 500) / 1000)
+    expected = np.percentile(tied, 100 * stats.norm.cdf(z0 + (z0 + z) / (1 - a * (z0 + z))))
+    np.testing.assert_allclose(bca_interval(tied, 2.0, jackknife), expected, rtol=1e-12)
     # every replicate above the estimate: half a replicate is counted below, so z0 stays finite
     z0 = stats.norm.ppf(0.5 / boot.size)
     expected = np.percentile(boot, 100 * stats.norm.cdf(z0 + (z0 + z) / (1 - a * (z0 + z))))
@@ -321,6 +326,9 @@ def test_a_time_column_gives_its_spacing_and_a_bad_one_is_refused(tmp_path):
     assert read_record(path).dt == pytest.approx(0.005, rel=1e-12)
     path.write_text("Time[s] Accel[g]\n0.00 1\n0.01 2\n-0.01 3\n")
     with pytest.raises(InputError, match="line 4: time -0.01 is not after the first time 0.0"):
+        read_record(path)
+    path.write_text("Time[s] Accel[g]\n0.00 1\n")
+    with pytest.raises(InputError, match="line 2: one row of time and acceleration gives no"):
         read_record(path)
     path.write_text("Time[s] Accel[g]\n0.00 1\n0.00 2\n")
     with pytest.raises(InputError, match="line 3: time 0.0 is not after the first time 0.0"):

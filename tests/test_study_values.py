@@ -144,6 +144,16 @@ def test_distribution_of_a_few_values_by_hand():
     assert np.isnan(distribution(pd.Series([0.0, 2.0]))["dispersion"])
 
 
+def test_ratio_statistics_of_a_few_ratios_by_hand():
+    # above_1 is the share of defined ratios strictly above 1 (a ratio of exactly 1, a storey
+    # that moved the same under both models, is not above); NaN ratios are undefined.
+    from analysis.study.aggregate import _ratio_stats
+    stats = _ratio_stats(pd.Series([0.5, 1.0, 2.0, np.nan]))
+    assert (stats["count"], stats["undefined"]) == (3, 1)
+    assert stats["above_1"] == pytest.approx(1 / 3, rel=1e-15)
+    assert stats["median"] == 1.0
+
+
 def test_sensitivity_is_spearmans_rho_with_each_sampled_parameter(study):
     # sensitivity.csv against scipy's Spearman correlation, per model and level, for the
     # sampled parameters only (mu_d and mu_ratio; v_s and delta are fixed in this study).
