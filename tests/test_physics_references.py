@@ -266,6 +266,30 @@ def test_bca_interval_follows_efron_and_tibshiranis_formulas():
     np.testing.assert_allclose(bca_interval(boot, -1.0, jackknife), expected, rtol=1e-12)
 
 
+def test_record_bootstrap_is_refits_on_resampled_records_and_a_leave_one_out_jackknife():
+    # The intervals of one curve assembled by hand from public pieces: the fit to each
+    # resample's summed counts (records drawn with the given multiplicities) and to the data
+    # less one record at a time (12 records: no grouping), then the BCa interval of those.
+    from analysis.study.fragility import _fit_with_bootstrap, bca_interval
+    rng = np.random.default_rng(6)
+    levels = np.array([0.1, 0.2, 0.4, 0.8])
+    n_rj = np.full((12, 4), 5.0)
+    z_rj = rng.binomial(5, stats.norm.cdf(np.log(levels / 0.3) / 0.6), (12, 4)).astype(float)
+    drawn = rng.multinomial(12, np.full(12, 1 / 12), size=100)
+    out = _fit_with_bootstrap(levels, n_rj, z_rj, drawn)
+    theta, beta = fit_lognormal(levels, n_rj.sum(0), z_rj.sum(0))
+    boot = np.array([fit_lognormal(levels, k @ n_rj, k @ z_rj) for k in drawn])
+    boot = boot[np.isfinite(boot[:, 0])]
+    jack = np.array([fit_lognormal(levels, np.delete(n_rj, r, 0).sum(0), np.delete(z_rj, r, 0).sum(0))
+                     for r in range(12)])
+    for k, name in enumerate(("theta", "beta")):
+        expected = bca_interval(boot[:, k], (theta, beta)[k], jack[:, k])
+        # refits start at the fit (the code) or at the probit line (here): measured 8.6e-6
+        # between them (the optimiser's tolerance); 3e-5 allowed
+        np.testing.assert_allclose([out[f"{name}_p05"], out[f"{name}_p95"]], expected, rtol=3e-5)
+    assert out["boot_fits"] == len(boot)
+
+
 # --- the Latin hypercube: one sample per stratum, anywhere in it ----------------------------------
 
 def test_latin_hypercube_jitters_each_sample_uniformly_inside_its_stratum():
