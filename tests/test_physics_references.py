@@ -342,21 +342,23 @@ def test_a_single_sample_is_drawn(method):
     assert len(frame) == 1 and 0.02 <= frame["a"].iloc[0] <= 0.08
 
 
-def test_a_time_column_gives_its_spacing_and_a_bad_one_is_refused(tmp_path):
-    # dt from a time column is its uniform spacing; a column that does not rise, or not
-    # evenly, is refused, naming the line and the times.
+def test_a_time_column_gives_its_spacing(tmp_path):
     path = tmp_path / "record.txt"
     path.write_text("Time[s] Accel[g]\n0.00 1\n0.005 2\n0.010 -1\n")
     assert read_record(path).dt == pytest.approx(0.005, rel=1e-12)
-    path.write_text("Time[s] Accel[g]\n0.00 1\n0.01 2\n-0.01 3\n")
-    with pytest.raises(InputError, match="line 4: time -0.01 is not after the first time 0.0"):
-        read_record(path)
-    path.write_text("Time[s] Accel[g]\n0.00 1\n")
-    with pytest.raises(InputError, match="line 2: one row of time and acceleration gives no"):
-        read_record(path)
-    path.write_text("Time[s] Accel[g]\n0.00 1\n0.00 2\n")
-    with pytest.raises(InputError, match="line 3: time 0.0 is not after the first time 0.0"):
-        read_record(path)
-    path.write_text("Time[s] Accel[g]\n0.00 1\n0.01 2\n0.025 3\n0.03 4\n")
-    with pytest.raises(InputError, match="line 4: time 0.025 after 0.01 breaks the uniform"):
+
+
+BAD_TIME_COLUMNS = [  # a column that does not rise, or not evenly: refused by line and times
+    ("0.00 1\n0.01 2\n-0.01 3\n", "line 4: time -0.01 is not after the first time 0.0"),
+    ("0.00 1\n", "line 2: one row of time and acceleration gives no"),
+    ("0.00 1\n0.00 2\n", "line 3: time 0.0 is not after the first time 0.0"),
+    ("0.00 1\n0.01 2\n0.025 3\n0.03 4\n", "line 4: time 0.025 after 0.01 breaks the uniform"),
+]
+
+
+@pytest.mark.parametrize("rows, message", BAD_TIME_COLUMNS)
+def test_a_bad_time_column_is_refused_naming_its_line_and_times(tmp_path, rows, message):
+    path = tmp_path / "record.txt"
+    path.write_text("Time[s] Accel[g]\n" + rows)
+    with pytest.raises(InputError, match=message):
         read_record(path)
