@@ -255,10 +255,39 @@ def test_bca_interval_follows_efron_and_tibshiranis_formulas():
     z = stats.norm.ppf([0.05, 0.95])
     expected = np.percentile(boot, 100 * stats.norm.cdf(z0 + (z0 + z) / (1 - a * (z0 + z))))
     np.testing.assert_allclose(bca_interval(boot, estimate, jackknife), expected, rtol=1e-12)
+    # replicates equal to the estimate count half below (mid-rank, as for the estimate itself)
+    tied = np.repeat([1.0, 2.0, 3.0], [300, 500, 200])
+    z0 = stats.norm.ppf((300 + 0.5 * 500) / 1000)
+    expected = np.percentile(tied, 100 * stats.norm.cdf(z0 + (z0 + z) / (1 - a * (z0 + z))))
+    np.testing.assert_allclose(bca_interval(tied, 2.0, jackknife), expected, rtol=1e-12)
     # every replicate above the estimate: half a replicate is counted below, so z0 stays finite
     z0 = stats.norm.ppf(0.5 / boot.size)
     expected = np.percentile(boot, 100 * stats.norm.cdf(z0 + (z0 + z) / (1 - a * (z0 + z))))
     np.testing.assert_allclose(bca_interval(boot, -1.0, jackknife), expected, rtol=1e-12)
+
+
+def test_record_bootstrap_is_refits_on_resampled_records_and_a_leave_one_out_jackknife():
+    # The intervals of one curve assembled by hand from public pieces: the fit to each
+    # resample's summed counts (records drawn with the given multiplicities) and to the data
+    # less one record at a time (12 records: no grouping), then the BCa interval of those.
+    from analysis.study.fragility import _fit_with_bootstrap, bca_interval
+    rng = np.random.default_rng(6)
+    levels = np.array([0.1, 0.2, 0.4, 0.8])
+    n_rj = np.full((12, 4), 5.0)
+    z_rj = rng.binomial(5, stats.norm.cdf(np.log(levels / 0.3) / 0.6), (12, 4)).astype(float)
+    drawn = rng.multinomial(12, np.full(12, 1 / 12), size=100)
+    out = _fit_with_bootstrap(levels, n_rj, z_rj, drawn)
+    theta, beta = fit_lognormal(levels, n_rj.sum(0), z_rj.sum(0))
+    boot = np.array([fit_lognormal(levels, k @ n_rj, k @ z_rj) for k in drawn])
+    boot = boot[np.isfinite(boot[:, 0])]
+    jack = np.array([fit_lognormal(levels, np.delete(n_rj, r, 0).sum(0), np.delete(z_rj, r, 0).sum(0))
+                     for r in range(12)])
+    for k, name in enumerate(("theta", "beta")):
+        expected = bca_interval(boot[:, k], (theta, beta)[k], jack[:, k])
+        # refits start at the fit (the code) or at the probit line (here): measured 8.6e-6
+        # between them (the optimiser's tolerance); 3e-5 allowed
+        np.testing.assert_allclose([out[f"{name}_p05"], out[f"{name}_p95"]], expected, rtol=3e-5)
+    assert out["boot_fits"] == len(boot)
 
 
 # --- the Latin hypercube: one sample per stratum, anywhere in it ----------------------------------
@@ -313,18 +342,23 @@ def test_a_single_sample_is_drawn(method):
     assert len(frame) == 1 and 0.02 <= frame["a"].iloc[0] <= 0.08
 
 
-def test_a_time_column_gives_its_spacing_and_a_bad_one_is_refused(tmp_path):
-    # dt from a time column is its uniform spacing; a column that does not rise, or not
-    # evenly, is refused, naming the line and the times.
+def test_a_time_column_gives_its_spacing(tmp_path):
     path = tmp_path / "record.txt"
     path.write_text("Time[s] Accel[g]\n0.00 1\n0.005 2\n0.010 -1\n")
     assert read_record(path).dt == pytest.approx(0.005, rel=1e-12)
-    path.write_text("Time[s] Accel[g]\n0.00 1\n0.01 2\n-0.01 3\n")
-    with pytest.raises(InputError, match="line 4: time -0.01 is not after the first time 0.0"):
-        read_record(path)
-    path.write_text("Time[s] Accel[g]\n0.00 1\n0.00 2\n")
-    with pytest.raises(InputError, match="line 3: time 0.0 is not after the first time 0.0"):
-        read_record(path)
-    path.write_text("Time[s] Accel[g]\n0.00 1\n0.01 2\n0.025 3\n0.03 4\n")
-    with pytest.raises(InputError, match="line 4: time 0.025 after 0.01 breaks the uniform"):
+
+
+BAD_TIME_COLUMNS = [  # a column that does not rise, or not evenly: refused by line and times
+    ("0.00 1\n0.01 2\n-0.01 3\n", "line 4: time -0.01 is not after the first time 0.0"),
+    ("0.00 1\n", "line 2: one row of time and acceleration gives no"),
+    ("0.00 1\n0.00 2\n", "line 3: time 0.0 is not after the first time 0.0"),
+    ("0.00 1\n0.01 2\n0.025 3\n0.03 4\n", "line 4: time 0.025 after 0.01 breaks the uniform"),
+]
+
+
+@pytest.mark.parametrize("rows, message", BAD_TIME_COLUMNS)
+def test_a_bad_time_column_is_refused_naming_its_line_and_times(tmp_path, rows, message):
+    path = tmp_path / "record.txt"
+    path.write_text("Time[s] Accel[g]\n" + rows)
+    with pytest.raises(InputError, match=message):
         read_record(path)
