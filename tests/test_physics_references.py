@@ -353,6 +353,9 @@ BAD_TIME_COLUMNS = [  # a column that does not rise, or not evenly: refused by l
     ("0.00 1\n", "line 2: one row of time and acceleration gives no"),
     ("0.00 1\n0.00 2\n", "line 3: time 0.0 is not after the first time 0.0"),
     ("0.00 1\n0.01 2\n0.025 3\n0.03 4\n", "line 4: time 0.025 after 0.01 breaks the uniform"),
+    # 1e-5 s off a 0.01 s step is 1e-3 of it, above the 1e-6 relative the reader allows (a
+    # tolerance taken as 1e-6 / dt, 1e-4 s here, would let it through)
+    ("0.00 1\n0.01 2\n0.02001 3\n0.03 4\n", "line 4: time 0.02001 after 0.01 breaks the"),
 ]
 
 

@@ -293,6 +293,13 @@ def test_geonet(tmp_path, corrected):
     assert record.channel == "channel 2 of 2 (Component UP)"
 
 
+def test_geonet_short_of_its_count_is_refused_naming_the_count_line(tmp_path):
+    """The point count is header row 4 (file line 16 + 4 = 20); a file cut short names it."""
+    text = geonet([(np.arange(12.0), "S90E")], corrected=False)
+    path = write(tmp_path, "THZ.V1A", text[:text.rindex("\n", 0, -1) + 1])  # the last line cut
+    refused(path, "line 20: the header says 12 points but the file holds 10 values")
+
+
 def smc(acc, rate=200.0):
     """USGS SMC: 11 text lines, 48 integers (8I10), 50 reals (5E15.7), one comment line, then
     the values (8E10.4)."""
@@ -442,3 +449,7 @@ def test_cosmos_file_of_two_channels(tmp_path, shared_records):
     assert np.array_equal(second.acc, -first.acc) and np.any(first.acc > 0)
     assert first.pga == pytest.approx(6.8515 / 100, abs=5e-5 / 100)  # PROVENANCE.md's peak
     refused(path, "channel 3 asked for, but this COSMOS file holds 2 channel(s)", channel=3)
+    # three channels: the middle one ends where the third starts
+    path = write(tmp_path, "three.V2c", text + "\n".join(negated) + "\n" + text)
+    middle = read_record(path, channel=2)
+    assert middle.channel == "channel 2 of 3" and np.array_equal(middle.acc, -first.acc)
