@@ -7,7 +7,6 @@ same rows.
 """
 from __future__ import annotations
 
-import functools
 import hashlib
 import json
 import math
@@ -395,24 +394,16 @@ PLAN_COLUMNS = ("sim", "record", "record_name", "level", "scale", "sample", "mod
                 "mu_d", "mu_ratio", "mu_s", "v_s", "delta")
 
 
-def _naming_the_study(load):
-    """A record that cannot be found is named with the study file that asks for it."""
-    @functools.wraps(load)
-    def named(study: Study) -> list[Record]:
-        with blame(f"{study.source} [records]", "record"):
-            return load(study)
-    return named
-
-
-@_naming_the_study
 def load_records(study: Study) -> list[Record]:
     """The study's records, trimmed, in a fixed order: suites, files, stochastic."""
     rs = study.records
     records = [r for s in rs.suites for r in fema_p695(SUITES[s], normalized=rs.normalized)]
     here = Path(study.source).parent
-    for f in rs.files:
-        records += [read_record(p, dt=f.dt, units=f.units, channel=f.channel)
-                    for p in _record_files(here, f.path)]
+    # A record that cannot be found is named with the study file that asks for it.
+    with blame(f"{study.source} [records]", "record"):
+        for f in rs.files:
+            records += [read_record(p, dt=f.dt, units=f.units, channel=f.channel)
+                        for p in _record_files(here, f.path)]
     if rs.stochastic:
         records += generate(rs.stochastic.model, rs.stochastic.count, rs.stochastic.seed)
     names = [r.name for r in records]
