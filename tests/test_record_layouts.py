@@ -449,6 +449,8 @@ def test_cosmos_file_of_two_channels(tmp_path, shared_records):
     assert np.array_equal(second.acc, -first.acc) and np.any(first.acc > 0)
     assert first.pga == pytest.approx(6.8515 / 100, abs=5e-5 / 100)  # PROVENANCE.md's peak
     refused(path, "channel 3 asked for, but this COSMOS file holds 2 channel(s)", channel=3)
+    velocity = write(tmp_path, "vel.V2c", text.replace("acceleration pts", "velocity pts", 1))
+    refused(velocity, "'42000 velocity pts", "not an acceleration record")
     # three channels: the middle one ends where the third starts
     path = write(tmp_path, "three.V2c", text + "\n".join(negated) + "\n" + text)
     middle = read_record(path, channel=2)
