@@ -335,12 +335,15 @@ def simulate_kernel(
             hist_len[slot] = row
 
 
-def ensure_taichi(arch=None) -> None:
-    """ti.init once per process (f64 by default, offline cache on)."""
+def ensure_taichi(arch=None, threads: int | None = None) -> None:
+    """ti.init once per process (f64 by default, offline cache on); threads: Taichi's CPU
+    threads (default: one per core)."""
     from taichi.lang import impl
     if impl.get_runtime().prog is not None:
         return
-    ti.init(arch=arch or ti.cpu, default_fp=ti.f64, offline_cache=True, log_level=ti.WARN)
+    cpu_threads = {"cpu_max_num_threads": threads} if threads else {}
+    ti.init(arch=arch or ti.cpu, default_fp=ti.f64, offline_cache=True, log_level=ti.WARN,
+            **cpu_threads)
 
 
 # Taichi's CFG optimisation makes this kernel about 25 % faster, but its store-to-load

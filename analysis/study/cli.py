@@ -34,6 +34,18 @@ def add_parser(commands, count) -> None:
                         "(default %(default)s)")
     p.add_argument("--resume", action="store_true",
                    help="continue a stopped run in --out, skipping the chunks on disk")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=count(1), metavar="N",
+                       help="run the chunks on a Dask cluster of N single-threaded worker "
+                            "processes on this machine (127.0.0.1 only), started and shut down "
+                            "by the command (default: in this process)")
+    where.add_argument("--scheduler", metavar="ADDRESS",
+                       help="run the chunks on a running Dask cluster (`dask scheduler`, "
+                            "`dask worker`): its scheduler's address, e.g. tcp://10.0.0.5:8786; "
+                            "every worker needs this stickslip version installed")
+    where.add_argument("--scheduler-file", metavar="FILE",
+                       help="the same, the address read from the file that `dask scheduler "
+                            "--scheduler-file FILE` writes")
     p.add_argument("--rerun", metavar="FILE.rrd",
                    help="also write a Rerun recording: the study (intensity-response scatter, "
                         "fragility curves) and the full histories of a few runs")
@@ -57,6 +69,9 @@ def _study(args) -> None:
         raise InputError("--rerun-runs names the runs of a recording; give --rerun FILE.rrd",
                          source="--rerun-runs")
     if args.target == "report":
+        if _cluster(args) is not None:
+            raise InputError("a report simulates nothing: --workers, --scheduler and "
+                             "--scheduler-file go with a study file", source="study report")
         if args.folder is None:
             raise InputError("report needs the folder of a finished run: stickslip study "
                              "report DIR", source="study")
@@ -72,7 +87,7 @@ def _study(args) -> None:
     bar = ProgressBar()
     try:
         run = run_study(study, args.out, chunk_size=args.chunk_size, resume=args.resume,
-                        progress=bar)
+                        progress=bar, cluster=_cluster(args))
     except Interrupted as stop:
         bar.close()
         print(f"interrupted: {stop.on_disk} of {stop.total} simulations are on disk in "
@@ -83,6 +98,14 @@ def _study(args) -> None:
     bar.close()
     print(_rates(run))
     _report(Path(args.out), Path(args.out), args)
+
+
+def _cluster(args):
+    """The Dask cluster the flags name, or None: in this process (Dask is not imported)."""
+    if args.workers is None and args.scheduler is None and args.scheduler_file is None:
+        return None
+    from .cluster import Cluster
+    return Cluster(args.workers, args.scheduler, args.scheduler_file)
 
 
 def _report(run: Path, out: Path, args) -> None:
@@ -171,11 +194,15 @@ class ProgressBar:
         rate = p.computed / p.seconds if p.seconds > 0 else 0.0
         left = (p.total - p.done) / rate if rate else float("nan")
         progress_line(f"simulations [{'#' * filled}{'.' * (self.width - filled)}] "
-                      f"{p.done}/{p.total}  {rate:,.0f}/s  {_clock(left)} left")
+                      f"{p.done}/{p.total}  {rate:,.0f}/s{_on(p.workers)}  {_clock(left)} left")
 
     def close(self) -> None:
         if self._shown and sys.stderr.isatty():
             print(file=sys.stderr)
+
+
+def _on(workers: int | None) -> str:
+    return "" if workers is None else f" on {workers} worker{'s' * (workers != 1)}"
 
 
 def progress_line(text: str, last: bool = False) -> None:

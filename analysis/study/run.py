@@ -6,7 +6,9 @@ DIR/results.parquet  every plan row with its peaks, once all chunks are on disk
 
 A chunk is named by the rows it holds, not by its number, so a run resumed with another
 --chunk-size still finds what is done. Each simulation is independent of its neighbours in
-a launch, so the results do not depend on the chunking.
+a launch, so the results do not depend on the chunking, nor on what ran the chunks: this
+process (the default) or a Dask cluster (analysis/study/cluster.py, imported only then), whose
+chunks this process writes as they arrive.
 """
 from __future__ import annotations
 
@@ -52,6 +54,7 @@ class Progress:
     total: int
     seconds: float       # since this run started
     computed: int        # simulations computed by this run (not found on disk)
+    workers: int | None = None  # the cluster's workers now; None: in this process
 
 
 @dataclass(frozen=True)
@@ -72,11 +75,13 @@ class Interrupted(KeyboardInterrupt):
 
 
 def run_study(study: Study, out, *, chunk_size: int = DEFAULT_CHUNK, resume: bool = False,
-              progress: Callable[[Progress], None] | None = None) -> StudyRun:
+              progress: Callable[[Progress], None] | None = None, cluster=None) -> StudyRun:
     """Run every simulation of the study not yet on disk; return all results.
 
-    Everything is read and checked before the folder is claimed; a start that fails before
-    its first chunk is on disk leaves the folder as it found it.
+    cluster: an analysis.study.cluster.Cluster to run the chunks on; None: in this process.
+    Everything is read and checked (the cluster and its workers too) before the folder is
+    claimed; a start that fails before its first chunk is on disk leaves the folder as it
+    found it.
     """
     start = time.perf_counter()
     out = Path(out)
@@ -84,18 +89,19 @@ def run_study(study: Study, out, *, chunk_size: int = DEFAULT_CHUNK, resume: boo
     table = plan(study, records)
     manifest = _manifest(study, table)
     engine = _Launches(study, records)  # before the claim: a bad building claims nothing
-    with _claimed(out, manifest, resume):
+    with _backend(engine, cluster) as backend, _claimed(out, manifest, resume):
         chunks = out / "chunks"
         done = _chunks_on_disk(chunks, table)
         on_disk, computed = sum(len(frame) for frame in done), 0
+        parts = [table.iloc[lo:hi] for lo, hi in _todo(len(table), done, chunk_size)]
         try:
-            for lo, hi in _todo(len(table), done, chunk_size):
-                frame = engine.rows(table.iloc[lo:hi], keep=lambda f: _write_chunk(chunks, f))
+            for frame in backend.frames(parts, keep=lambda f: _write_chunk(chunks, f)):
                 done.append(_write_chunk(chunks, frame))
                 computed += len(frame)
                 if progress:
                     progress(Progress(on_disk + computed, len(table),
-                                      time.perf_counter() - start, computed))
+                                      time.perf_counter() - start, computed,
+                                      backend.workers()))
         except KeyboardInterrupt:
             raise Interrupted(_count_on_disk(chunks), len(table)) from None
         results = _assemble(done, len(table))
@@ -109,6 +115,17 @@ def run_study(study: Study, out, *, chunk_size: int = DEFAULT_CHUNK, resume: boo
     return StudyRun(results, seconds, engine.seconds, computed, on_disk)
 
 
+@contextmanager
+def _backend(engine: "_Launches", cluster):
+    """What runs the chunks: the engine in this process, or a Dask cluster."""
+    if cluster is None:
+        yield engine
+        return
+    from .cluster import Chunks  # Dask is imported only for a cluster
+    with Chunks(cluster, engine) as chunks:
+        yield chunks
+
+
 class _Launches:
     """A run's engine launches: what they share, their time, and the size of the next one."""
 
@@ -116,6 +133,18 @@ class _Launches:
         self.study, self.systems, self.packed = study, *_engine_inputs(study, records)
         self.pga = np.array([r.pga for r in records])
         self.size, self.seconds = FIRST_LAUNCH, 0.0
+
+    def frames(self, parts: list[pd.DataFrame], keep: Callable[[pd.DataFrame], object]):
+        """Each part of the plan with its peaks, in turn."""
+        for rows in parts:
+            yield self.rows(rows, keep)
+
+    def workers(self) -> None:  # no cluster
+        return None
+
+    def frame(self, rows: pd.DataFrame, peaks: dict) -> pd.DataFrame:
+        """Rows with the peaks a cluster's worker computed for them."""
+        return _frame(rows, peaks, self.pga, self.study)
 
     def rows(self, rows: pd.DataFrame, keep: Callable[[pd.DataFrame], object]) -> pd.DataFrame:
         """The plan rows with their peaks, in launches of about LAUNCH_SECONDS each, so that
@@ -167,7 +196,8 @@ def _engine_inputs(study: Study, records: list) -> tuple:
             PackedRecords.pack([(r.acc, r.dt) for r in records]))
 
 
-def _batch(rows: pd.DataFrame) -> Batch:
+def batch_of(rows: pd.DataFrame) -> Batch:
+    """The engine's inputs of the plan rows."""
     col = lambda c: rows[c].to_numpy()  # noqa: E731
     return Batch(model=np.array([MODELS[m] for m in col("model")], dtype=np.int32),
                  mu_d=col("mu_d"), mu_s=col("mu_s"), v_s=col("v_s"), delta=col("delta"),
@@ -177,7 +207,11 @@ def _batch(rows: pd.DataFrame) -> Batch:
 def _simulate(systems, packed: PackedRecords, pga: np.ndarray, rows: pd.DataFrame,
               study: Study) -> pd.DataFrame:
     """One launch: the plan rows with their peaks."""
-    peaks = run_batch(systems, packed, _batch(rows), g=G).peaks
+    return _frame(rows, run_batch(systems, packed, batch_of(rows), g=G).peaks, pga, study)
+
+
+def _frame(rows: pd.DataFrame, peaks: dict, pga: np.ndarray, study: Study) -> pd.DataFrame:
+    """The plan rows with their peaks, and the PGA and drift ratio these imply."""
     frame = rows.reset_index(drop=True).copy()
     frame["pga_g"] = rows["scale"].to_numpy() * pga[rows["record"].to_numpy()] / G_STANDARD
     for name in PEAKS + DIAGNOSTICS:
@@ -382,6 +416,6 @@ def histories(study: Study, results: pd.DataFrame, sims: list[int]) -> dict[int,
         raise InputError(f"sim {bad[0]} is not in this study (0-{len(results) - 1})",
                          source="--rerun-runs")
     systems, packed = _engine_inputs(study, load_records(study))
-    done = run_batch(systems, packed, _batch(results.iloc[sims]), g=G,
+    done = run_batch(systems, packed, batch_of(results.iloc[sims]), g=G,
                      history=range(len(sims)))
     return {sim: done.histories[j] for j, sim in enumerate(sims)}
