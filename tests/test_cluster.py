@@ -1,0 +1,238 @@
+"""`stickslip study` on a Dask cluster, on 127.0.0.1 only: a LocalCluster (--workers N) and a
+scheduler with workers started here as subprocesses (`dask scheduler`, `dask worker`), as a
+user starts them. The reference is the same study run in this process: every simulation is a
+pure function of its plan row, so the results must be equal bit for bit, however the chunks
+were spread, resumed or lost with a worker.
+
+Every test ends within the ALARM seconds (the cluster's processes are stopped however it ends).
+"""
+import contextlib
+import json
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from analysis.cli import main
+from analysis.study.cluster import Cluster
+from analysis.study.config import load_study
+from analysis.study.run import Progress, run_study
+
+ROOT = Path(__file__).resolve().parents[1]
+DASK = Path(sys.executable).with_name("dask")
+ALARM = 120  # s: a hung cluster fails the test instead of the suite
+
+# 4 storeys (a compiled kernel), 3 s of El Centro, 36 simulations: chunks of 5 give 8 tasks
+STUDY = """
+name = "cluster"
+[building]
+preset = "paper-4story"
+storey_height = 3.0
+[records]
+files = ["{record}"]
+duration = 3.0
+[intensity]
+measure = "pga"
+levels = [0.2, 0.8]
+[friction]
+samples = 6
+seed = 5
+mu_d = {{dist = "lognormal", median = 0.05, cov = 0.3, lower = 0.02}}
+mu_ratio = {{dist = "uniform", low = 1.5, high = 2.5}}
+v_s = {{dist = "normal", mean = 0.05, std = 0.01, lower = 0.02}}
+"""
+SIMS = 36
+
+
+@pytest.fixture(autouse=True)
+def alarm():
+    def hung(*_):
+        raise TimeoutError(f"the test ran past {ALARM} s")
+    signal.signal(signal.SIGALRM, hung)
+    signal.alarm(ALARM)
+    yield
+    signal.alarm(0)
+
+
+@pytest.fixture(scope="module")
+def study_file(tmp_path_factory, elcentro) -> Path:
+    path = tmp_path_factory.mktemp("cluster") / "study.toml"
+    path.write_text(textwrap.dedent(STUDY.format(record=elcentro)))
+    return path
+
+
+@pytest.fixture(scope="module")
+def reference(study_file, tmp_path_factory) -> pd.DataFrame:
+    """The study run in this process."""
+    return run_study(load_study(study_file), tmp_path_factory.mktemp("ref") / "out",
+                     chunk_size=7).results
+
+
+def _env(package_root: Path) -> dict:
+    return {**os.environ, "PYTHONPATH": str(package_root)}
+
+
+def _stop(processes: list) -> None:
+    for p in processes:
+        if p.poll() is None:
+            p.terminate()  # a worker closes cleanly: Taichi writes its kernel cache
+    for p in processes:
+        try:
+            p.wait(timeout=15)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+
+
+def _worker(address: str, package_root: Path = ROOT) -> subprocess.Popen:
+    """One single-threaded worker without a nanny (its pid is the process that computes)."""
+    return subprocess.Popen([DASK, "worker", address, "--nthreads", "1", "--host", "127.0.0.1",
+                             "--no-nanny", "--no-dashboard"], env=_env(package_root),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+@contextlib.contextmanager
+def _cluster(folder: Path, workers: list[Path]):
+    """A scheduler on 127.0.0.1 and one worker per package root; its scheduler file."""
+    file = folder / "scheduler.json"
+    processes = [subprocess.Popen([DASK, "scheduler", "--host", "127.0.0.1", "--port", "0",
+                                   "--no-dashboard", "--scheduler-file", file], env=_env(ROOT),
+                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    try:
+        while not file.exists():
+            time.sleep(0.1)
+        address = json.loads(file.read_text())["address"]
+        processes += [_worker(address, root) for root in workers]
+        _wait_for_workers(address, len(workers))
+        yield file, address, processes
+    finally:
+        _stop(processes[::-1])
+
+
+def _wait_for_workers(address: str, n: int) -> None:
+    import distributed
+    with distributed.Client(address, timeout=20) as client:
+        client.wait_for_workers(n, timeout=60)
+
+
+@pytest.fixture(scope="module")
+def scheduler(tmp_path_factory):
+    with _cluster(tmp_path_factory.mktemp("scheduler"), [ROOT, ROOT]) as running:
+        yield running
+
+
+def _results(out: Path) -> pd.DataFrame:
+    return pd.read_parquet(out / "results.parquet")
+
+
+def test_local_cluster_gives_the_in_process_results(tmp_path, study_file, reference, capsys):
+    """--workers 2, chunks of 5 (the reference ran chunks of 7): the same results.parquet,
+    and the progress bar says how many workers ran."""
+    out = tmp_path / "out"
+    assert main(["study", str(study_file), "--out", str(out), "--workers", "2",
+                 "--chunk-size", "5"]) == 0
+    assert _results(out).equals(reference)
+    last = [line for line in capsys.readouterr().err.splitlines() if "simulations [" in line][-1]
+    assert f"{SIMS}/{SIMS}" in last and " on 2 workers " in last, last
+
+
+def test_running_scheduler_gives_the_in_process_results(tmp_path, study_file, reference,
+                                                        scheduler):
+    file, address, _ = scheduler
+    for flag, value in (("--scheduler", address), ("--scheduler-file", str(file))):
+        out = tmp_path / flag.strip("-")
+        assert main(["study", str(study_file), "--out", str(out), flag, value,
+                     "--chunk-size", "4"]) == 0
+        assert _results(out).equals(reference), flag
+
+
+def _stop_after(sims: int):
+    def progress(p: Progress):
+        if p.computed >= sims:
+            raise KeyboardInterrupt
+    return progress
+
+
+def test_resume_continues_on_another_backend(tmp_path, study_file, reference, scheduler):
+    """Stopped in this process, resumed on the cluster; stopped on the cluster, resumed in
+    this process: the same chunk files, and the same results as one run."""
+    study, (_, address, _) = load_study(study_file), scheduler
+    on_cluster = Cluster(scheduler=address)
+    for first, then in ((None, on_cluster), (on_cluster, None)):
+        out = tmp_path / ("cluster-first" if first else "in-process-first")
+        with pytest.raises(KeyboardInterrupt):
+            run_study(study, out, chunk_size=6, progress=_stop_after(12), cluster=first)
+        kept = len(list((out / "chunks").glob("rows-*.parquet")))
+        assert 2 <= kept < SIMS // 6, kept
+        resumed = run_study(study, out, chunk_size=6, resume=True, cluster=then)
+        assert resumed.resumed == 6 * kept and resumed.computed == SIMS - 6 * kept
+        assert _results(out).equals(reference)
+
+
+def test_an_unreachable_scheduler_is_refused_within_10_s(tmp_path, study_file):
+    with socket.socket() as s:  # a free port: nothing listens there once it is closed
+        s.bind(("127.0.0.1", 0))
+        address = f"tcp://127.0.0.1:{s.getsockname()[1]}"
+    started = time.perf_counter()
+    done = subprocess.run([sys.executable, "-m", "analysis.cli", "study", str(study_file),
+                           "--out", str(tmp_path / "out"), "--scheduler", address],
+                          env=_env(ROOT), capture_output=True, text=True, timeout=30)
+    took = time.perf_counter() - started
+    assert done.returncode == 2 and took < 10, (done.returncode, took)
+    assert len(done.stderr.strip().splitlines()) == 1 and address in done.stderr, done.stderr
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_worker_killed_mid_study_costs_only_its_chunk(tmp_path, study_file, reference,
+                                                       scheduler):
+    """kill -9 of a worker holding a chunk when the first chunk arrives: its chunk runs again
+    on the others and the results are those of one run."""
+    import distributed
+    _, address, _ = scheduler
+    victim = _worker(address)
+    try:
+        _wait_for_workers(address, 3)
+        with distributed.Client(address) as client:
+            pid_of = client.run(os.getpid)
+            worker = next(w for w, pid in pid_of.items() if pid == victim.pid)
+            held = []
+
+            def kill_on_first_chunk(p: Progress):
+                if not held:
+                    held.append(len(client.processing(worker)[worker]))
+                    os.kill(victim.pid, signal.SIGKILL)
+            run = run_study(load_study(study_file), tmp_path / "out", chunk_size=2,
+                            progress=kill_on_first_chunk, cluster=Cluster(scheduler=address))
+        assert held[0] >= 1, "the killed worker held no chunk: nothing was tested"
+        assert run.computed == SIMS and run.results.equals(reference)
+        assert victim.wait(timeout=10) == -signal.SIGKILL
+    finally:
+        _stop([victim])
+
+
+def test_a_worker_of_another_version_is_refused_before_any_chunk(tmp_path, study_file,
+                                                                 capsys):
+    """A worker whose engine source differs by one comment: refused at the start, naming
+    both versions; the folder is not claimed."""
+    other = tmp_path / "other"
+    for package in ("kernels", "analysis"):
+        shutil.copytree(ROOT / package, other / package,
+                        ignore=shutil.ignore_patterns("__pycache__"))
+    engine = other / "kernels" / "engine.py"
+    engine.write_text(engine.read_text() + "# another release\n")
+    with _cluster(tmp_path, [other]) as (_, address, _):
+        with pytest.raises(SystemExit) as refused:
+            main(["study", str(study_file), "--out", str(tmp_path / "out"), "--scheduler",
+                  address])
+    assert refused.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "runs stickslip 0.1.0 (engine " in err, err
+    assert err.count("(engine ") == 2 and not (tmp_path / "out").exists()
