@@ -92,11 +92,22 @@ def _stop(processes: list) -> None:
             p.wait()
 
 
-def _worker(address: str, package_root: Path = ROOT) -> subprocess.Popen:
-    """One single-threaded worker without a nanny (its pid is the process that computes)."""
-    return subprocess.Popen([DASK, "worker", address, "--nthreads", "1", "--host", "127.0.0.1",
-                             "--no-nanny", "--no-dashboard"], env=_env(package_root),
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+# A Python without stickslip: this venv's editable install of it taken off the import path
+NO_STICKSLIP = ("import sys; sys.meta_path = [f for f in sys.meta_path if 'editable' not in "
+                "getattr(f, '__module__', '') + getattr(type(f), '__module__', '')]; ")
+
+
+def _worker(address: str, package_root: Path | None = ROOT) -> subprocess.Popen:
+    """One single-threaded worker without a nanny (its pid is the process that computes);
+    package_root None: a worker without stickslip."""
+    flags = [address, "--nthreads", "1", "--host", "127.0.0.1", "--no-nanny", "--no-dashboard"]
+    command = [DASK, "worker", *flags] if package_root else [
+        sys.executable, "-c", NO_STICKSLIP + f"sys.argv = ['dask-worker', *{flags!r}]; "
+        "from distributed.cli.dask_worker import main; main()"]
+    env = _env(package_root) if package_root else {
+        k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    return subprocess.Popen(command, env=env, cwd="/", stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
 
 
 @contextlib.contextmanager
@@ -218,21 +229,32 @@ def test_a_worker_killed_mid_study_costs_only_its_chunk(tmp_path, study_file, re
         _stop([victim])
 
 
-def test_a_worker_of_another_version_is_refused_before_any_chunk(tmp_path, study_file,
-                                                                 capsys):
-    """A worker whose engine source differs by one comment: refused at the start, naming
-    both versions; the folder is not claimed."""
+def _another_version(tmp_path) -> Path:
+    """A copy of the package whose engine source differs by one comment."""
     other = tmp_path / "other"
     for package in ("kernels", "analysis"):
         shutil.copytree(ROOT / package, other / package,
                         ignore=shutil.ignore_patterns("__pycache__"))
     engine = other / "kernels" / "engine.py"
     engine.write_text(engine.read_text() + "# another release\n")
-    with _cluster(tmp_path, [other]) as (_, address, _):
+    return other
+
+
+@pytest.mark.parametrize("worker, fragments", [
+    ("another version", ("runs stickslip 0.1.0 (engine ", "this client 0.1.0 (engine ")),
+    ("no stickslip", ("cannot run stickslip (ModuleNotFoundError", "No module named 'analysis'",
+                      "install stickslip 0.1.0 (engine ")),
+])
+def test_a_worker_without_this_stickslip_is_refused_before_any_chunk(tmp_path, study_file,
+                                                                     capsys, worker, fragments):
+    """Refused at the start, naming the worker and the version it needs (and its own); the
+    folder is not claimed."""
+    root = _another_version(tmp_path) if worker == "another version" else None
+    with _cluster(tmp_path, [root]) as (_, address, _):
         with pytest.raises(SystemExit) as refused:
             main(["study", str(study_file), "--out", str(tmp_path / "out"), "--scheduler",
                   address])
     assert refused.value.code == 2
     err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and "runs stickslip 0.1.0 (engine " in err, err
-    assert err.count("(engine ") == 2 and not (tmp_path / "out").exists()
+    assert len(err.splitlines()) == 1 and all(f in err for f in fragments), err
+    assert not (tmp_path / "out").exists()

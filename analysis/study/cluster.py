@@ -151,8 +151,8 @@ def _check_workers(client: distributed.Client, address: str) -> None:
     theirs = client.run(stickslip_version, on_error="return")
     for worker, version in sorted(theirs.items()):
         if isinstance(version, BaseException):
-            raise InputError(f"worker {worker} cannot run stickslip ({type(version).__name__}: "
-                             f"{version}); install stickslip {ours} on every worker",
+            raise InputError(f"worker {worker} cannot run stickslip ({version}); install "
+                             f"stickslip {ours} on every worker",
                              source="--scheduler")
         if version != ours:
             raise InputError(f"worker {worker} runs stickslip {version}, this client "
