@@ -258,3 +258,28 @@ def test_a_worker_without_this_stickslip_is_refused_before_any_chunk(tmp_path, s
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and all(f in err for f in fragments), err
     assert not (tmp_path / "out").exists()
+
+
+def test_a_lost_scheduler_ends_the_run_keeping_its_chunks(tmp_path, study_file, reference,
+                                                          capsys, monkeypatch):
+    """kill -9 of the scheduler when the first chunk is on disk: exit 1 with one line, the
+    chunks on disk kept, and --resume (here in this process) finishes the same study."""
+    from analysis.study import cli as study_cli
+    out, show = tmp_path / "out", study_cli.ProgressBar.__call__
+    with _cluster(tmp_path, [ROOT]) as (_, address, processes):
+        def kill_scheduler(bar, p):
+            show(bar, p)
+            if processes[0].poll() is None:
+                processes[0].kill()
+        monkeypatch.setattr(study_cli.ProgressBar, "__call__", kill_scheduler)
+        with pytest.raises(SystemExit) as lost:
+            main(["study", str(study_file), "--out", str(out), "--scheduler", address,
+                  "--chunk-size", "2"])
+    assert lost.value.code == 1
+    err = [line for line in capsys.readouterr().err.splitlines() if "simulations [" not in line]
+    on_disk = len(list((out / "chunks").glob("rows-*.parquet")))
+    assert len(err) == 1 and f"lost the Dask scheduler at {address}" in err[0], err
+    assert f"{2 * on_disk} of {SIMS} simulations are on disk" in err[0] and on_disk < SIMS // 2
+    monkeypatch.undo()
+    assert main(["study", str(study_file), "--out", str(out), "--resume"]) == 0
+    assert _results(out).equals(reference)

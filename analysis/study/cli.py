@@ -12,8 +12,8 @@ from ..errors import InputError
 from ..files import check_folder, check_not_inputs, remove_stale
 from . import report as study_report
 from .config import Study, building_of, load_study
-from .run import (DEFAULT_CHUNK, OUR_FILES, Interrupted, Progress, StudyRun, chosen_runs,
-                  histories, load_results, run_study)
+from .run import (DEFAULT_CHUNK, OUR_FILES, ClusterLost, Interrupted, Progress, StudyRun,
+                  chosen_runs, histories, load_results, run_study)
 
 
 def add_parser(commands, count) -> None:
@@ -95,6 +95,11 @@ def _study(args) -> None:
               f"interrupted before the first launch ended: nothing is on disk, {args.out} is "
               "as it was", file=sys.stderr)
         raise SystemExit(130) from None
+    except ClusterLost as lost:
+        bar.close()
+        print(f"stickslip: error: {lost}; {lost.on_disk} of {lost.total} simulations are on "
+              f"disk in {args.out}; continue with --resume", file=sys.stderr)
+        raise SystemExit(1) from None
     bar.close()
     print(_rates(run))
     _report(Path(args.out), Path(args.out), args)

@@ -30,6 +30,7 @@ from kernels.batch import Batch, run_batch
 
 from ..buildings import G
 from ..errors import InputError
+from .run import ClusterLost, batch_of
 
 CONNECT_SECONDS = 5  # to reach the scheduler, and again for its first worker
 
@@ -91,12 +92,15 @@ class Chunks:
     def frames(self, parts: list, keep=None):
         """Each part of the plan with its peaks, in the order the chunks arrive (keep: for
         the in-process launches; a chunk on the cluster arrives whole or not at all)."""
-        from .run import batch_of
         futures = {self.client.submit(chunk_peaks, self._shared, batch_of(rows), pure=False): rows
                    for rows in parts}
         try:
             for future in distributed.as_completed(futures):
-                peaks, seconds = future.result()
+                try:
+                    peaks, seconds = future.result()
+                except (OSError, distributed.client.FutureCancelledError) as exc:
+                    raise ClusterLost(f"lost the Dask scheduler at {self.address} "
+                                      f"({type(exc).__name__})") from None
                 self.engine.seconds += seconds
                 yield self.engine.frame(futures[future], peaks)
         finally:
@@ -105,6 +109,8 @@ class Chunks:
 
 @contextlib.contextmanager
 def _client(cluster: Cluster):
+    # the client's own log of a lost scheduler is a traceback; the study says it in one line
+    logging.getLogger("distributed.client").setLevel(logging.CRITICAL)
     if cluster.workers is not None:
         with _local(cluster.workers) as local, distributed.Client(local) as client:
             yield client

@@ -74,6 +74,14 @@ class Interrupted(KeyboardInterrupt):
         self.on_disk, self.total = on_disk, total
 
 
+class ClusterLost(RuntimeError):
+    """The cluster went away mid-run (the scheduler lost): what is on disk now."""
+
+    def __init__(self, why: str, on_disk: int = 0, total: int = 0):
+        super().__init__(why)
+        self.on_disk, self.total = on_disk, total
+
+
 def run_study(study: Study, out, *, chunk_size: int = DEFAULT_CHUNK, resume: bool = False,
               progress: Callable[[Progress], None] | None = None, cluster=None) -> StudyRun:
     """Run every simulation of the study not yet on disk; return all results.
@@ -104,6 +112,8 @@ def run_study(study: Study, out, *, chunk_size: int = DEFAULT_CHUNK, resume: boo
                                       backend.workers()))
         except KeyboardInterrupt:
             raise Interrupted(_count_on_disk(chunks), len(table)) from None
+        except ClusterLost as lost:
+            raise ClusterLost(str(lost), _count_on_disk(chunks), len(table)) from None
         results = _assemble(done, len(table))
         write_atomically(out / "results.parquet",
                          lambda tmp: results.to_parquet(tmp, index=False))
