@@ -28,7 +28,8 @@ from analysis.study.run import Progress, run_study
 
 ROOT = Path(__file__).resolve().parents[1]
 DASK = Path(sys.executable).with_name("dask")
-ALARM = 120  # s: a hung cluster fails the test instead of the suite
+ALARM = 300  # s: a hung cluster fails the test instead of the suite (the first run on a
+# machine compiles the kernel for single-threaded workers: about two minutes on 2 cores)
 
 # 4 storeys (a compiled kernel), 3 s of El Centro, 36 simulations: chunks of 5 give 8 tasks
 STUDY = """
