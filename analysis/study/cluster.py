@@ -42,6 +42,9 @@ class Cluster:
     scheduler: str | None = None       # tcp://HOST:PORT
     scheduler_file: str | None = None  # written by `dask scheduler --scheduler-file`
 
+    def chunks(self, engine) -> "Chunks":
+        return Chunks(self, engine)
+
 
 def stickslip_version() -> str:
     """The package version and a digest of the engine's source: two workers with the same

@@ -131,8 +131,7 @@ def _backend(engine: "_Launches", cluster):
     if cluster is None:
         yield engine
         return
-    from .cluster import Chunks  # Dask is imported only for a cluster
-    with Chunks(cluster, engine) as chunks:
+    with cluster.chunks(engine) as chunks:  # a study.cluster.Cluster: Dask only then
         yield chunks
 
 
