@@ -284,3 +284,29 @@ def test_a_lost_scheduler_ends_the_run_keeping_its_chunks(tmp_path, study_file, 
     monkeypatch.undo()
     assert main(["study", str(study_file), "--out", str(out), "--resume"]) == 0
     assert _results(out).equals(reference)
+
+
+@pytest.mark.parametrize("text, fragment", [
+    (None, "No such file or directory"),
+    ("tcp://127.0.0.1:8786", "is not a scheduler file (JSON with the scheduler's address"),
+    ('{"id": "Scheduler-1"}', "is not a scheduler file (JSON with the scheduler's address"),
+])
+def test_a_scheduler_file_without_an_address_is_refused(tmp_path, study_file, capsys, text,
+                                                        fragment):
+    file = tmp_path / "scheduler.json"
+    if text is not None:
+        file.write_text(text)
+    with pytest.raises(SystemExit) as refused:
+        main(["study", str(study_file), "--out", str(tmp_path / "out"), "--scheduler-file",
+              str(file)])
+    err = capsys.readouterr().err.strip()
+    assert refused.value.code == 2 and len(err.splitlines()) == 1, err
+    assert f"--scheduler-file: {file}" in err and fragment in err, err
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_report_takes_no_cluster(tmp_path, capsys):
+    with pytest.raises(SystemExit) as refused:
+        main(["study", "report", str(tmp_path), "--workers", "2"])
+    err = capsys.readouterr().err.strip()
+    assert refused.value.code == 2 and "a report simulates nothing" in err, err
