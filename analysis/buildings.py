@@ -10,6 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
+from kernels.modal import phase_systems
+
 from .errors import InputError, read_text
 
 try:
@@ -180,3 +182,12 @@ def load_building(spec: str) -> Building:
             raise InputError(f"building file {spec!r} does not exist", source="--building")
         return _from_toml(path)
     return _preset(spec)
+
+
+def engine_systems(b: Building):
+    """The engine's stick and slip phase systems of a building. A building whose modes are
+    overdamped in a phase (a base mass of 1e-300 kg, say) cannot be integrated: bad input."""
+    try:
+        return phase_systems(b.M_f, b.K_f, b.C_f, b.base_mass)
+    except ValueError as exc:
+        raise InputError(str(exc), source=b.name) from None

@@ -25,9 +25,8 @@ import pandas as pd
 from kernels.batch import Batch, PackedRecords, run_batch
 from kernels.engine import MAX_EVENTS_PER_SEGMENT
 from kernels.friction import MODELS
-from kernels.modal import phase_systems
 
-from .buildings import G, Building, load_building
+from .buildings import G, Building, engine_systems, load_building
 from .errors import InputError, read_text
 from .motions.records import G_STANDARD, Record, find_record, read_record, split_channel
 from .reference import reference_response
@@ -374,7 +373,7 @@ def blame(source: str, generic: str):
 
 def _launch(launch: _Launch, cases: list[SimulationParams], history: tuple[int, ...]):
     b = launch.building
-    systems = phase_systems(b.M_f, b.K_f, b.C_f, b.base_mass)
+    systems = engine_systems(b)
     packed = PackedRecords.pack([(r.acc, r.dt) for r in launch.records])
     chosen = [cases[row] for row in launch.rows]
     column = lambda f: np.array([getattr(p, f) for p in chosen], dtype=float)  # noqa: E731

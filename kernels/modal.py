@@ -49,7 +49,8 @@ class PhaseSystems:
 def _complex_modes(A: np.ndarray, b: np.ndarray, phase: str):
     lam, V = np.linalg.eig(A)
     if np.any(np.abs(lam.imag) <= 1e-9 * np.abs(lam)):
-        raise ValueError(f"{phase} phase has an overdamped mode (eigenvalues {lam}); "
+        eigenvalues = np.array2string(lam, precision=4, max_line_width=10**6)  # one line
+        raise ValueError(f"{phase} phase has an overdamped mode (eigenvalues {eigenvalues}); "
                          "the engine needs underdamped modes (damping ratio well below 1)")
     keep = lam.imag > 0
     W = np.linalg.inv(V)[keep]

@@ -243,6 +243,13 @@ def test_a_shake_table_signal_past_the_limit_runs_only_when_accepted(record, cap
     assert "PGA 6 g at scale 20" in capsys.readouterr().out
 
 
+def test_a_building_the_engine_cannot_integrate_is_refused_in_one_line(record, capsys):
+    """A base mass of 1e-300 kg makes the slip phase overdamped (a real eigenvalue): exit 2,
+    naming the building, not a ValueError traceback from kernels/modal.py."""
+    assert_refused(["run", "--building", "paper-4story:m_b=1e-300", "--record", record],
+                   capsys, "paper-4story:m_b=1e-300", "slip phase has an overdamped mode")
+
+
 def test_latin1_building_file_is_refused(record, tmp_path, capsys):
     path = tmp_path / "frame.toml"
     path.write_bytes('name = "Zürich"\nbase_mass = 470.0\nmasses = [350.2]\n'

@@ -29,9 +29,8 @@ import pandas as pd
 
 from kernels.batch import Batch, PackedRecords, run_batch
 from kernels.friction import MODELS
-from kernels.modal import phase_systems
 
-from ..buildings import G
+from ..buildings import G, engine_systems
 from ..errors import InputError
 from ..files import remove_stale, write_atomically
 from ..motions.records import G_STANDARD
@@ -201,7 +200,7 @@ def _engine_inputs(study: Study, records: list) -> tuple:
                          + "; a simulation needs two: give a longer duration",
                          source=f"{study.source}: [records]")
     b = building_of(study)
-    return (phase_systems(b.M_f, b.K_f, b.C_f, b.base_mass),
+    return (engine_systems(b),
             PackedRecords.pack([(r.acc, r.dt) for r in records]))
 
 
