@@ -5,7 +5,7 @@ Shared by every room that writes (runs, the study, the paper, the report, the Re
 from __future__ import annotations
 
 import os
-import tempfile
+import secrets
 from pathlib import Path
 from typing import Callable, Iterable
 
@@ -47,34 +47,38 @@ def check_not_inputs(outputs: dict[str, str | None], inputs: Iterable) -> None:
         seen[target] = flag
 
 
-def _umask() -> int:
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
+def _temporary(path: Path) -> Path:
+    """A new empty file beside path, .<name>.<random>.tmp, made as open() makes a file: mode
+    0666 less the umask (tempfile.mkstemp would make it 0600)."""
+    while True:
+        tmp = path.with_name(f".{path.name}.{secrets.token_hex(4)}{TMP_SUFFIX}")
+        try:
+            os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
+            return tmp
+        except FileExistsError:
+            continue
 
 
 def write_atomically(path, write: Callable[[Path], None]) -> None:
     """write(temporary path) in the target's folder, then rename onto the target.
 
     An interrupted run never leaves a half-written file under the target's name. The file
-    gets the mode a plain open() would give it (0666 less the umask; mkstemp makes 0600), and
-    an error names the target, not the temporary file.
+    gets the mode a plain open() would give it (0666 less the umask), and an error names the
+    target, not the temporary file.
     """
     path = check_folder(path)
     try:
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=TMP_SUFFIX)
+        tmp = _temporary(path)
     except OSError as exc:
         raise OSError(exc.errno, exc.strerror, str(path)) from None
-    os.close(fd)
     try:
-        write(Path(tmp))
-        os.chmod(tmp, 0o666 & ~_umask())  # after write: a writer may have made the file anew
+        write(tmp)
         os.replace(tmp, path)
     except OSError as exc:
-        Path(tmp).unlink(missing_ok=True)
+        tmp.unlink(missing_ok=True)
         raise OSError(exc.errno, exc.strerror, str(path)) from None
     except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+        tmp.unlink(missing_ok=True)
         raise
 
 

@@ -98,7 +98,7 @@ def test_an_output_that_is_an_input_is_refused(tmp_path, elcentro, capsys, colli
 
 
 def test_files_follow_the_umask(tmp_path):
-    """mkstemp makes 0600; the written file is 0666 less the umask, like open()'s."""
+    """The written file is 0666 less the umask, like open()'s (mkstemp would make 0600)."""
     for umask, mode in ((0o022, 0o644), (0o027, 0o640)):
         old = os.umask(umask)
         try:
