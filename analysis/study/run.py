@@ -191,16 +191,9 @@ def _count_on_disk(chunks: Path) -> int:
 
 
 def _engine_inputs(study: Study, records: list) -> tuple:
-    """The building's phase systems and the packed records: what every launch shares."""
-    short = next((r for r in records if len(r.acc) < 2), None)
-    if short is not None:  # the ground acceleration is linear between two samples at least
-        cut = study.records.duration
-        raise InputError(f"record {short.name!r} keeps {len(short.acc)} sample of {short.dt:g} s"
-                         + (f" within duration = {cut:g} s" if cut is not None else "")
-                         + "; a simulation needs two: give a longer duration",
-                         source=f"{study.source}: [records]")
-    b = building_of(study)
-    return (engine_systems(b),
+    """The building's phase systems and the packed records: what every launch shares (every
+    record has two samples at least: the reader and load_records' duration check see to it)."""
+    return (engine_systems(building_of(study)),
             PackedRecords.pack([(r.acc, r.dt) for r in records]))
 
 
