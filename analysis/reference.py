@@ -4,9 +4,12 @@ Written with scipy's ``solve_ivp`` and event functions, separately from the Taic
 ``kernels/``, so that the two can check each other. Physics as in the paper (eqs. 1-9):
 
 * stick (eqs. 4-6): ``M_f u'' + C_f u' + K_f u = -M_f r ug''``, the base held (``v_b = 0``);
-  the friction force needed to hold it is ``F_req = r^T (K_f u + C_f u') - m_b ug''``;
+  the friction force needed to hold it is ``F_req = r^T (K_f u + C_f u') - m_b ug'' - k_p u_b``;
 * slip (eqs. 7-8): ``M_s w'' + C_s w' + K_s w = -M_s r_s ug'' - r_s F`` with ``w = [u; u_b]``,
   ``F`` from the friction model with the sliding direction as ``sgn(v_b)``;
+* a friction pendulum of radius R adds the restoring force ``k_p u_b``, ``k_p = W / R``
+  (``W = m_t g``, the weight the friction carries), to the base: ``K_s[N, N] = k_p``
+  (a flat slider: R = inf, k_p = 0);
 * stick -> slip when ``|F_req|`` reaches the breakaway force ``F_s``, in the direction
   ``sgn(F_req)`` (eq. 9); at every zero of ``v_b`` decide again: stick, reverse or carry on.
 
@@ -91,7 +94,13 @@ class _Friction:
     def sliding(self, v_b: float, s: int) -> float:
         """Friction force F of eq. 7 while sliding in direction s (sgn(v_b) = s)."""
         if self.model == "FM3":
-            # eq. 3: decays from F_s at v = 0 to F_d (Stribeck)
+            # eq. 3: from F_s at v = 0 to F_d, falling (Stribeck, F_s > F_d) or rising with
+            # speed (Constantinou's law, F_s < F_d). A round-off speed on the wrong side of 0
+            # just after a slip starts takes the law's value at rest, F_s: the rising law
+            # read at |v_b| there would push the base on the wrong way, and with delta < 1
+            # (an infinite slope at rest) it halts, sticks and breaks away again at once
+            if s * v_b < 0.0:
+                return s * self.F_s
             decay = math.exp(-abs(v_b / self.v_s) ** self.delta)
             return s * (self.F_d + (self.F_s - self.F_d) * decay)
         return s * self.F_d
@@ -112,6 +121,7 @@ class _System:
     C_s: np.ndarray
     r_s: np.ndarray
     friction: _Friction
+    k_p: float          # restoring stiffness W / R of a friction pendulum; 0 on a flat slider
 
 
 def _friction(model, mu_d, mu_s, v_s, delta, F_N) -> _Friction:
@@ -123,14 +133,16 @@ def _friction(model, mu_d, mu_s, v_s, delta, F_N) -> _Friction:
         raise ValueError(f"mu_d = {mu_d!r} must be positive")
     if model == "FM1":
         return _Friction(model, mu_d * F_N, mu_d * F_N, math.nan, delta)
-    if mu_s is None or not mu_s >= mu_d:
-        raise ValueError(f"mu_s = {mu_s!r} must be given and >= mu_d = {mu_d!r} for {model}")
+    if mu_s is None or not mu_s > 0:
+        raise ValueError(f"mu_s = {mu_s!r} must be given and positive for {model}")
+    if model == "FM2" and not mu_s >= mu_d:
+        raise ValueError(f"mu_s = {mu_s!r} must be >= mu_d = {mu_d!r} for FM2")
     if model == "FM3" and (v_s is None or not v_s > 0 or not delta > 0):
         raise ValueError(f"v_s = {v_s!r} and delta = {delta!r} must be positive for FM3")
     return _Friction(model, mu_s * F_N, mu_d * F_N, math.nan if v_s is None else v_s, delta)
 
 
-def _system(M_f, K_f, C_f, m_b, friction: _Friction) -> _System:
+def _system(M_f, K_f, C_f, m_b, friction: _Friction, k_p: float) -> _System:
     M_f, K_f, C_f = (np.atleast_2d(np.asarray(a, dtype=float)) for a in (M_f, K_f, C_f))
     n = 0 if M_f.size == 0 else M_f.shape[0]
     M_f, K_f, C_f = (a.reshape(n, n) for a in (M_f, K_f, C_f))
@@ -140,17 +152,20 @@ def _system(M_f, K_f, C_f, m_b, friction: _Friction) -> _System:
     K_s = np.zeros((n + 1, n + 1))
     C_s = np.zeros((n + 1, n + 1))
     K_s[:n, :n], C_s[:n, :n] = K_f, C_f
+    K_s[n, n] = k_p   # the pendulum's curved surface pulls the base back to its centre
     r_s = np.zeros(n + 1)
     r_s[n] = 1.0
     return _System(n, M_f, np.linalg.inv(M_f) if n else M_f, K_f, C_f, float(m_b),
-                   M_s, np.linalg.inv(M_s), K_s, C_s, r_s, friction)
+                   M_s, np.linalg.inv(M_s), K_s, C_s, r_s, friction, float(k_p))
 
 
 def _holding_force(structure: _System, y: np.ndarray, ug: float) -> float:
-    """F_req: friction needed to hold the base, r^T (K u + C u') - m_b ug'' (eq. 6)."""
+    """F_req: friction needed to hold the base, r^T (K u + C u') - m_b ug'' - k_p u_b (eq. 6
+    with the pendulum's restoring force)."""
     n = structure.n
     u, v = y[:n], y[n + 1:2 * n + 1]
-    return float(np.sum(structure.K_f @ u + structure.C_f @ v)) - structure.m_b * ug
+    return (float(np.sum(structure.K_f @ u + structure.C_f @ v)) - structure.m_b * ug
+            - structure.k_p * y[n])
 
 
 def _stick_rhs(structure: _System, ground):
@@ -264,7 +279,7 @@ def _graze(structure: _System, ground, sol, t0: float, t1: float, s: int) -> flo
     n = structure.n
     if s == 0:
         F = (np.sum(structure.K_f @ Y[:n], axis=0) + np.sum(structure.C_f @ Y[n + 1:2 * n + 1], axis=0)
-             - structure.m_b * np.array([ground(t) for t in ts]))
+             - structure.m_b * np.array([ground(t) for t in ts]) - structure.k_p * Y[n])
         g = np.abs(F) - structure.friction.F_s
         event = lambda t: abs(_holding_force(structure, sol(t), ground(t))) - structure.friction.F_s  # noqa: E731
     else:
@@ -345,10 +360,11 @@ def _peak_maps(structure: _System) -> dict:
 
 
 def reference_response(M_f, K_f, C_f, m_b, acc, dt, model, mu_d, mu_s=None, v_s=None,
-                       delta=1.0, g=9.81, rtol=1e-10) -> ReferenceResult:
+                       delta=1.0, g=9.81, rtol=1e-10, radius=math.inf) -> ReferenceResult:
     """Event-accurate response of a shear building on a sliding base to a ground record.
 
     M_f, K_f, C_f: fixed-base N x N matrices (N may be 0); m_b: base mass (kg);
+    radius: of a friction pendulum's surface (m); inf for a flat slider;
     acc: ground acceleration (m/s^2) sampled at dt (s), linearly interpolated; the run covers
     [0, (len(acc) - 1) dt]. model: 'FM1', 'FM2', 'FM3' or 'fixed'.
     """
@@ -357,8 +373,11 @@ def reference_response(M_f, K_f, C_f, m_b, acc, dt, model, mu_d, mu_s=None, v_s=
         raise ValueError("acc must be a 1-D array of at least 2 finite samples")
     if not dt > 0:
         raise ValueError(f"dt = {dt!r} must be positive")
+    if not radius > 0:
+        raise ValueError(f"radius = {radius!r} must be positive (inf: a flat slider)")
     F_N = (m_b + float(np.sum(M_f))) * g   # total weight m_t g; sum(M_f) = r^T M_f r
-    structure = _system(M_f, K_f, C_f, m_b, _friction(model, mu_d, mu_s, v_s, delta, F_N))
+    structure = _system(M_f, K_f, C_f, m_b, _friction(model, mu_d, mu_s, v_s, delta, F_N),
+                        F_N / radius)
     segments, events, y_end = _integrate(structure, acc, dt, rtol)
     h = _sample_spacing(structure)
     peaks = {name: _abs_peak(segments, L, h) for name, L in _peak_maps(structure).items()}

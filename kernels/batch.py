@@ -39,6 +39,41 @@ class PackedRecords:
 
 
 @dataclass(frozen=True)
+class PackedSystems:
+    """The phase systems of several buildings of one storey count and one isolator, stacked
+    on a leading building axis (each simulation names its building: Batch.building)."""
+    n: int
+    isolator: int
+    arrays: tuple  # m_b, m_t, k_p, A, b, lam, V, W, beta, beta_g, cv, floor, K, C
+
+    @classmethod
+    def pack(cls, systems: "PhaseSystems | Sequence[PhaseSystems]") -> "PackedSystems":
+        systems = [systems] if isinstance(systems, PhaseSystems) else list(systems)
+        kinds = {(s.n_dof, s.n_modes) for s in systems}
+        if len(kinds) != 1:
+            raise ValueError("one launch runs buildings of one storey count and one isolator, "
+                             f"not {sorted(kinds)} (storey slots, modes)")
+        nm = systems[0].n_modes
+        f64 = lambda a: np.ascontiguousarray(a, dtype=np.float64)  # noqa: E731
+        stack = lambda f: f64(np.stack([f(s) for s in systems]))  # noqa: E731
+        zeros = np.zeros((2, nm, 2))
+        arrays = (f64([s.m_b for s in systems]), f64([s.m_t for s in systems]),
+                  f64([s.k_p for s in systems]),
+                  *(stack(lambda s, name=name: getattr(s, name))
+                    for name in ("A", "b", "lam", "V", "W", "beta")),
+                  stack(lambda s: zeros if s.beta_g is None else s.beta_g),
+                  *(stack(lambda s, name=name: getattr(s, name)) for name in ("cv", "floor", "K", "C")))
+        return cls(systems[0].n, systems[0].isolator, arrays)
+
+    @property
+    def n_dof(self) -> int:
+        return max(self.n, 1)
+
+    def __len__(self) -> int:
+        return len(self.arrays[0])
+
+
+@dataclass(frozen=True)
 class Batch:
     """One entry per simulation. model: kernels.friction codes (FIXED, FM1, FM2, FM3)."""
     model: np.ndarray
@@ -48,6 +83,7 @@ class Batch:
     delta: np.ndarray
     record: np.ndarray   # index into PackedRecords
     scale: np.ndarray    # factor on the record's accelerations
+    building: np.ndarray | None = None  # index into PackedSystems; None: all the first
 
     def __len__(self) -> int:
         return len(self.model)
@@ -55,8 +91,9 @@ class Batch:
     def arrays(self):
         f64 = lambda a: np.ascontiguousarray(a, dtype=np.float64)  # noqa: E731
         i32 = lambda a: np.ascontiguousarray(a, dtype=np.int32)  # noqa: E731
-        return (i32(self.model), f64(self.mu_d), f64(self.mu_s), f64(self.v_s), f64(self.delta),
-                i32(self.record), f64(self.scale))
+        building = np.zeros(len(self)) if self.building is None else self.building
+        return (i32(building), i32(self.model), f64(self.mu_d), f64(self.mu_s), f64(self.v_s),
+                f64(self.delta), i32(self.record), f64(self.scale))
 
 
 @dataclass
@@ -75,15 +112,22 @@ def history_columns(n_storeys: int) -> list[str]:
             + [f"floor_acc_{i}" for i in floors])
 
 
-def run_batch(systems: PhaseSystems, records: PackedRecords, batch: Batch, *, g: float = 9.81,
+def run_batch(systems: "PhaseSystems | Sequence[PhaseSystems] | PackedSystems",
+              records: PackedRecords, batch: Batch, *, g: float = 9.81,
               substeps: int | None = None, history: Sequence[int] = ()) -> BatchResult:
     """Run every simulation of the batch in one kernel launch.
 
-    substeps: segments per record step for every record; None: substeps_for(dt).
+    systems: one building, or several of one storey count and isolator (Batch.building
+    indexes them). substeps: segments per record step for every record; None: substeps_for(dt).
     """
     ensure_taichi()
+    if not isinstance(systems, PackedSystems):
+        systems = PackedSystems.pack(systems)
     n_sim = len(batch)
     nd = systems.n_dof
+    if batch.building is not None and len(batch) and not (
+            0 <= batch.building.min() and batch.building.max() < len(systems)):
+        raise ValueError(f"building indices must lie in [0, {len(systems)})")
     prepare_compile(nd)
     slots = np.full(n_sim, -1, dtype=np.int32)
     for slot, sim in enumerate(history):
@@ -97,9 +141,7 @@ def run_batch(systems: PhaseSystems, records: PackedRecords, batch: Batch, *, g:
     hist = np.zeros((max(len(history), 1), cap, 6 + 2 * nd))
     hist_len = np.zeros(max(len(history), 1), dtype=np.int32)
     out = np.zeros((n_sim, len(OUTPUTS)))
-    simulate_kernel(nd, float(g), systems.m_b, systems.m_t,
-                    systems.A, systems.b, systems.lam, systems.V, systems.W, systems.beta,
-                    systems.cv, systems.floor, systems.K, systems.C,
+    simulate_kernel(nd, nd + systems.isolator, systems.isolator, float(g), *systems.arrays,
                     records.acc, records.offset, records.length, records.dt, per_record,
                     *batch.arrays(), slots, out, hist, hist_len)
     peaks = {name: out[:, c].copy() for c, name in enumerate(OUTPUTS)}

@@ -13,6 +13,10 @@ under FM1/FM2 it is constant and the whole response is exact.
 Peaks are read from the cubic Hermite interpolant of each response over every segment
 (values and rates at its ends, so maxima between samples are not missed); energies are
 integrated per segment with the endpoint-corrected trapezoid rule (fourth order).
+
+One launch runs buildings of one storey count and one isolator (the templates n, nm and
+pend: a flat slider, pend = 0, or a friction pendulum, pend = 1, kernels/modal.py); each
+simulation names its building (`building[i]`, an index into the systems' leading axis).
 """
 import taichi as ti
 
@@ -34,7 +38,7 @@ MIN_FRACTION = 1.0 / 64.0  # FM3: the shortest slip segment, as a fraction of a 
 
 
 @ti.func
-def powers(n: ti.template(), floor: ti.template(), C, m_t: ti.f64, phase: ti.i32, x, acc, ab: ti.f64,
+def powers(n: ti.template(), floor: ti.template(), bi: ti.i32, C, m_t: ti.f64, phase: ti.i32, x, acc, ab: ti.f64,
            ag: ti.f64, sag: ti.f64, vb: ti.f64, F: ti.f64, dF: ti.f64):
     """Input, viscous and friction power and their time derivatives (for the corrected
     trapezoid rule). Relative-motion energy: input = -ug'' (m_t ub' + (M_f r)^T u')."""
@@ -43,8 +47,8 @@ def powers(n: ti.template(), floor: ti.template(), C, m_t: ti.f64, phase: ti.i32
         for j in ti.static(range(n)):
             P_d += x[n + i] * C[i, j] * x[n + j]
             dP_d += 2.0 * x[n + i] * C[i, j] * acc[j]
-    mom = m_t * vb + floor_momentum(n, floor, x)
-    dmom = m_t * ab + floor_moment(n, floor, acc)
+    mom = m_t * vb + floor_momentum(n, floor, bi, x)
+    dmom = m_t * ab + floor_moment(n, floor, bi, acc)
     P_f, dP_f = 0.0, 0.0
     if phase == SLIP:
         P_f, dP_f = F * vb, dF * vb + F * ab
@@ -52,12 +56,17 @@ def powers(n: ti.template(), floor: ti.template(), C, m_t: ti.f64, phase: ti.i32
 
 
 @ti.func
-def kinetic_strain(n: ti.template(), floor: ti.template(), K: ti.template(), m_b: ti.f64, x, vb: ti.f64):
+def kinetic_strain(n: ti.template(), pend: ti.template(), floor: ti.template(), K: ti.template(),
+                   bi: ti.i32, m_b: ti.f64, k_p: ti.f64, x, ub: ti.f64, vb: ti.f64):
+    """Kinetic energy (relative to the ground) and strain energy of building bi, the
+    pendulum's restoring spring k_p ub^2 / 2 among it."""
     E = 0.5 * m_b * vb * vb
     for i in range(n):
-        E += 0.5 * floor[0, i] * (vb + x[n + i]) ** 2
+        E += 0.5 * floor[bi, 0, i] * (vb + x[n + i]) ** 2
         for j in range(n):
-            E += 0.5 * x[i] * K[i, j] * x[j]
+            E += 0.5 * x[i] * K[bi, i, j] * x[j]
+    if ti.static(pend):
+        E += 0.5 * k_p * ub * ub
     return E
 
 
@@ -105,31 +114,34 @@ def stiffness(d: ti.f64, vb: ti.f64, ab: ti.f64, tau: ti.f64, F_d: ti.f64, F_s: 
 
 
 @ti.func
-def phase_factors(n: ti.template(), fac_phases, p: ti.i32):
-    full = ti.Matrix.zero(ti.f64, n, 8)
-    half = ti.Matrix.zero(ti.f64, n, 8)
-    for kk in range(n):
+def phase_factors(nm: ti.template(), fac_phases, p: ti.i32):
+    full = ti.Matrix.zero(ti.f64, nm, 8)
+    half = ti.Matrix.zero(ti.f64, nm, 8)
+    for kk in range(nm):
         for c in range(8):
-            full[kk, c] = fac_phases[2 * p * n + kk, c]
-            half[kk, c] = fac_phases[(2 * p + 1) * n + kk, c]
+            full[kk, c] = fac_phases[2 * p * nm + kk, c]
+            half[kk, c] = fac_phases[(2 * p + 1) * nm + kk, c]
     return full, half
 
 
 @ti.kernel
 def simulate_kernel(
-        n: ti.template(), g: ti.f64, m_b: ti.f64, m_t: ti.f64,
+        n: ti.template(), nm: ti.template(), pend: ti.template(), g: ti.f64,
+        m_b_of: ti.types.ndarray(), m_t_of: ti.types.ndarray(), k_p_of: ti.types.ndarray(),
         A: ti.types.ndarray(), b: ti.types.ndarray(), lam: ti.types.ndarray(),
         V: ti.types.ndarray(), W: ti.types.ndarray(), beta: ti.types.ndarray(),
-        cv: ti.types.ndarray(), floor: ti.types.ndarray(), K: ti.types.ndarray(),
-        C: ti.types.ndarray(),
+        beta_g: ti.types.ndarray(), cv: ti.types.ndarray(), floor: ti.types.ndarray(),
+        K: ti.types.ndarray(), C: ti.types.ndarray(),
         acc: ti.types.ndarray(), rec_off: ti.types.ndarray(), rec_len: ti.types.ndarray(),
-        rec_dt: ti.types.ndarray(), rec_substeps: ti.types.ndarray(),
+        rec_dt: ti.types.ndarray(), rec_substeps: ti.types.ndarray(), building: ti.types.ndarray(),
         model: ti.types.ndarray(), mu_d: ti.types.ndarray(), mu_s: ti.types.ndarray(),
         v_s: ti.types.ndarray(), delta: ti.types.ndarray(), rec: ti.types.ndarray(),
         scale: ti.types.ndarray(), hist_slot: ti.types.ndarray(),
         out: ti.types.ndarray(), hist: ti.types.ndarray(), hist_len: ti.types.ndarray()):
     for i in range(model.shape[0]):
         mdl = model[i]
+        bi = building[i]
+        m_b, m_t, k_p = m_b_of[bi], m_t_of[bi], k_p_of[bi]
         stribeck = 1 if mdl == FM3 else 0
         F_N = m_t * g
         F_d = mu_d[i] * F_N
@@ -144,24 +156,26 @@ def simulate_kernel(
         top_row = ti.Vector.zero(ti.f64, 2 * n)
         C_loc = ti.Matrix.zero(ti.f64, n, n)
         for j in range(2 * n):
-            top_row[j] = A[STICK, 2 * n - 1, j]
+            top_row[j] = A[bi, STICK, 2 * n - 1, j]
         for a in range(n):
             for c in range(n):
-                C_loc[a, c] = C[a, c]
+                C_loc[a, c] = C[bi, a, c]
 
         # full- and half-segment factors of both phases (half segments: FM3 collocation)
-        fac_phases = ti.Matrix.zero(ti.f64, 4 * n, 8)
+        fac_phases = ti.Matrix.zero(ti.f64, 4 * nm, 8)
         for p in range(2):
-            lam_p, V_p, beta_p, cv_p, acc_p = load_phase(n, lam, V, beta, cv, A, b, p)
+            lam_p, V_p, beta_p, betag_p, cv_p, acc_p = load_phase(n, nm, pend, lam, V, beta, beta_g,
+                                                                  cv, A, b, bi, p)
             for half in range(2):
-                f = modal_factors(n, lam_p, h / (1.0 + half))
-                for kk in range(n):
+                f = modal_factors(nm, lam_p, h / (1.0 + half))
+                for kk in range(nm):
                     for c in range(8):
-                        fac_phases[(2 * p + half) * n + kk, c] = f[kk, c]
+                        fac_phases[(2 * p + half) * nm + kk, c] = f[kk, c]
         phase = STICK
-        lam_c, V_c, beta_c, cv_c, acc_c = load_phase(n, lam, V, beta, cv, A, b, phase)
-        fac_h, fac_h2 = phase_factors(n, fac_phases, phase)
-        y = ti.Matrix.zero(ti.f64, n, 2)
+        lam_c, V_c, beta_c, betag_c, cv_c, acc_c = load_phase(n, nm, pend, lam, V, beta, beta_g, cv,
+                                                              A, b, bi, phase)
+        fac_h, fac_h2 = phase_factors(nm, fac_phases, phase)
+        y = ti.Matrix.zero(ti.f64, nm, 2)
         x = ti.Vector.zero(ti.f64, 2 * n)
         ub, vb, d, F = 0.0, 0.0, 0.0, 0.0  # F: friction force (in stick: the holding force)
         dF = 0.0  # dF/dt at the end of the last slip segment: FM3's first guess for the next
@@ -190,11 +204,11 @@ def simulate_kernel(
                     a0 = a_k + sa * (j * h + done)
                     fac, fac_mid = fac_h, fac_h2
                     if done > 0.0:
-                        fac = modal_factors(n, lam_c, tau)
+                        fac = modal_factors(nm, lam_c, tau)
                         if stribeck == 1 and phase == SLIP:
-                            fac_mid = modal_factors(n, lam_c, 0.5 * tau)
+                            fac_mid = modal_factors(nm, lam_c, 0.5 * tau)
                     if not cached:
-                        acc0, ab0 = rates(n, acc_c, floor, m_t, phase, x, a0, F)
+                        acc0, ab0 = rates(n, pend, acc_c, floor, bi, m_t, k_p, phase, x, ub, a0, F)
                         q0, dq0 = responses(n, top_row, x, acc0, ub, vb)
                     s1, s2 = 0.0, 0.0  # friction ramp over the segment (FM3 slip)
                     event = False
@@ -206,25 +220,26 @@ def simulate_kernel(
                         while (stiffness(d, vb, ab0, tau, F_d, F_s, vs, dl) > STIFFNESS_TAU * m_b
                                and tau > MIN_FRACTION * h):
                             tau *= 0.5
-                            fac = modal_factors(n, lam_c, tau)
-                            fac_mid = modal_factors(n, lam_c, 0.5 * tau)
-                        s1, s2, slid = stribeck_ramp(n, cv_c, beta_c, fac_mid, fac, y,
-                                                     floor_momentum(n, floor, x), vb, F, a0, sa,
+                            fac = modal_factors(nm, lam_c, tau)
+                            fac_mid = modal_factors(nm, lam_c, 0.5 * tau)
+                        s1, s2, slid = stribeck_ramp(nm, pend, cv_c, beta_c, betag_c, fac_mid, fac, y,
+                                                     floor_momentum(n, floor, bi, x), vb, F, a0, sa,
                                                      tau, m_t, d, F_d, F_s, vs, dl, F_N, 0, dF)
-                    y1, x1, ub1, vb1 = advance(n, V_c, beta_c, floor, m_t, phase, fac, y, x, ub, vb,
-                                               F, s1, s2, a0, sa, tau)
+                    y1, x1, ub1, vb1 = advance(n, nm, pend, V_c, beta_c, betag_c, floor, bi, m_t, phase, fac,
+                                               y, x, ub, vb, F, s1, s2, a0, sa, tau)
                     a1 = a0 + sa * tau
                     F_end = F + (s1 + s2 * tau) * tau
-                    acc1, ab1 = rates(n, acc_c, floor, m_t, phase, x1, a1, F_end)
+                    acc1, ab1 = rates(n, pend, acc_c, floor, bi, m_t, k_p, phase, x1, ub1, a1, F_end)
                     # does the phase end in this segment? At its end, or inside it: the cubic
                     # Hermite interpolant of the phase signal flags an interior extremum that
                     # comes near the threshold, and the true state there decides
-                    sig0, dsig0 = phase_signal(n, floor, m_b, phase, x, acc0, vb, ab0, a0, sa)
-                    sig1, dsig1 = phase_signal(n, floor, m_b, phase, x1, acc1, vb1, ab1, a1, sa)
+                    sig0, dsig0 = phase_signal(n, pend, floor, bi, m_b, k_p, phase, x, acc0, ub, vb, ab0, a0, sa)
+                    sig1, dsig1 = phase_signal(n, pend, floor, bi, m_b, k_p, phase, x1, acc1, ub1, vb1, ab1,
+                                               a1, sa)
                     if phase == STICK:
                         d = 1.0 if sig1 > 0.0 else -1.0
                     g1 = event_g(phase, sig1, d, F_s)
-                    hi, x_hi, vb_hi, F_hi = tau, x1, vb1, F_end
+                    hi, x_hi, ub_hi, vb_hi, F_hi = tau, x1, ub1, vb1, F_end
                     event = g1 > 0.0 or (phase == SLIP and (g1 == 0.0 or not slid))
                     # (not in a slip that starts here from rest: under FM3 its initial
                     # acceleration is zero and its sign only round-off)
@@ -236,28 +251,31 @@ def simulate_kernel(
                         if theta > 0.0 and event_g(phase, sig_in, d_in, F_s) > -GRAZE * (
                                 ti.abs(sig0) + ti.abs(sig1)):
                             t_in = theta * tau
-                            fac_in = modal_factors(n, lam_c, t_in)
-                            y_in, x_in, ub_in, vb_in = advance(n, V_c, beta_c, floor, m_t, phase, fac_in,
-                                                               y, x, ub, vb, F, s1, s2, a0, sa, t_in)
-                            if event_g(phase, phase_signal_value(n, floor, m_b, phase, x_in, vb_in,
-                                                                 a0 + sa * t_in), d_in, F_s) >= 0.0:
+                            fac_in = modal_factors(nm, lam_c, t_in)
+                            y_in, x_in, ub_in, vb_in = advance(n, nm, pend, V_c, beta_c, betag_c, floor, bi,
+                                                               m_t, phase, fac_in, y, x, ub, vb, F, s1,
+                                                               s2, a0, sa, t_in)
+                            if event_g(phase, phase_signal_value(n, pend, floor, bi, m_b, k_p, phase, x_in,
+                                                                 ub_in, vb_in, a0 + sa * t_in),
+                                       d_in, F_s) >= 0.0:
                                 event = True
                                 d = d_in
-                                hi, x_hi, vb_hi = t_in, x_in, vb_in
+                                hi, x_hi, ub_hi, vb_hi = t_in, x_in, ub_in, vb_in
                                 F_hi = F + (s1 + s2 * t_in) * t_in
                     if event:
                         tau, y1, x1, ub1, vb1, s1, s2 = locate_event(
-                            n, lam_c, V_c, beta_c, cv_c, acc_c, floor, m_b, m_t, phase, stribeck,
-                            y, x, ub, vb, F, a0, sa, d, F_d, F_s, vs, dl, F_N, hi, x_hi, vb_hi, F_hi)
+                            n, nm, pend, lam_c, V_c, beta_c, betag_c, cv_c, acc_c, floor, bi, m_b, m_t, k_p,
+                            phase, stribeck, y, x, ub, vb, F, a0, sa, d, F_d, F_s, vs, dl, F_N, hi,
+                            x_hi, ub_hi, vb_hi, F_hi)
                         a1 = a0 + sa * tau
                         F_end = F + (s1 + s2 * tau) * tau
-                        acc1, ab1 = rates(n, acc_c, floor, m_t, phase, x1, a1, F_end)
+                        acc1, ab1 = rates(n, pend, acc_c, floor, bi, m_t, k_p, phase, x1, ub1, a1, F_end)
                     # energy and peaks over the segment, in the phase it ran in
                     # (the start values are the last segment's end values unless an event
                     # changed the rates, a new record interval the ground's slope, or FM3 the ramp)
                     if not cached or done + j == 0 or stribeck == 1:
-                        P0, dP0 = powers(n, floor, C_loc, m_t, phase, x, acc0, ab0, a0, sa, vb, F, s1)
-                    P1, dP1 = powers(n, floor, C_loc, m_t, phase, x1, acc1, ab1, a1, sa, vb1, F_end,
+                        P0, dP0 = powers(n, floor, bi, C_loc, m_t, phase, x, acc0, ab0, a0, sa, vb, F, s1)
+                    P1, dP1 = powers(n, floor, bi, C_loc, m_t, phase, x1, acc1, ab1, a1, sa, vb1, F_end,
                                      s1 + 2.0 * s2 * tau)
                     energy += 0.5 * tau * (P0 + P1) + tau * tau / 12.0 * (dP0 - dP1)
                     q1, dq1 = responses(n, top_row, x1, acc1, ub1, vb1)
@@ -271,14 +289,14 @@ def simulate_kernel(
                     F = F_end
                     dF = s1 + 2.0 * s2 * tau
                     if phase == STICK:
-                        F = holding_force(n, floor, x, m_b, a1)
+                        F = holding_force(n, pend, floor, bi, x, m_b, k_p, ub, a1)
                     if event:
                         new_phase = SLIP
                         if phase == SLIP:
                             # the base has halted: stick if the isolator can hold it (eq. 6),
                             # else slide on in the direction of the unbalanced force (eq. 9)
                             vb = 0.0
-                            F_req = holding_force(n, floor, x, m_b, a1)
+                            F_req = holding_force(n, pend, floor, bi, x, m_b, k_p, ub, a1)
                             if ti.abs(F_req) <= F_s:
                                 new_phase = STICK
                                 F = F_req
@@ -287,12 +305,15 @@ def simulate_kernel(
                                 if d_new != d:
                                     reversals += 1
                                 d = d_new
+                                if ti.static(pend):  # the halt (vb = 0) into the modal state
+                                    y = modal(n, nm, pend, W, bi, phase, x, ub, vb)
                         if new_phase != phase:
                             transitions += 1
                             phase = new_phase
-                            y = modal(n, W, phase, x)
-                            lam_c, V_c, beta_c, cv_c, acc_c = load_phase(n, lam, V, beta, cv, A, b, phase)
-                            fac_h, fac_h2 = phase_factors(n, fac_phases, phase)
+                            y = modal(n, nm, pend, W, bi, phase, x, ub, vb)
+                            lam_c, V_c, beta_c, betag_c, cv_c, acc_c = load_phase(
+                                n, nm, pend, lam, V, beta, beta_g, cv, A, b, bi, phase)
+                            fac_h, fac_h2 = phase_factors(nm, fac_phases, phase)
                         if phase == SLIP:
                             F = sliding_force(mdl, d, 0.0, F_d, F_s, vs, dl)
                             dF = 0.0
@@ -310,13 +331,13 @@ def simulate_kernel(
                             hist[slot, row, 6 + q] = x[q]
                             acc_q = 0.0
                             for jj in range(2 * n):
-                                acc_q += A[STICK, n + q, jj] * x[jj]
+                                acc_q += A[bi, STICK, n + q, jj] * x[jj]
                             hist[slot, row, 6 + n + q] = acc_q
                         row += 1
                 if events > MAX_EVENTS_PER_SEGMENT:
                     anomalies += 1
         E_in = energy[0]
-        E_out = kinetic_strain(n, floor, K, m_b, x, vb) + energy[1] + energy[2]
+        E_out = kinetic_strain(n, pend, floor, K, bi, m_b, k_p, x, ub, vb) + energy[1] + energy[2]
         drift = 0.0
         for c in range(3, n + 3):
             drift = ti.max(drift, peak[c])

@@ -1,78 +1,99 @@
 """Phase logic: what holds the base in stick, how the base moves in slip, and the events
 that end a phase (paper eqs. 5-9).
 
-Stick: the base is held while |F_req| < F_s, F_req = r^T (K_f u + C_f u') - m_b ug''
-(the force the isolator must supply: eq. 6 with the floor equations substituted).
-Slip: the base velocity follows from the momentum balance
-    m_t ub'' = -(M_f r)^T u'' - F - m_t ug''.
+Stick: the base is held while |F_req| < F_s, F_req = r^T (K_f u + C_f u') - m_b ug'' - k_p ub
+(the force the isolator must supply: eq. 6 with the floor equations substituted, and on a
+friction pendulum the restoring force k_p ub of its curved surface, k_p = W / R).
+Slip: the base acceleration follows from the momentum balance
+    m_t ub'' = -(M_f r)^T u'' - F - k_p ub - m_t ug''.
+On a flat slider (k_p = 0) the base is integrated from it in closed form; on a pendulum the
+base is a coordinate of the slip system (kernels/modal.py). `pend` (a template flag) picks
+the pendulum's code at compile time, so the flat slider's kernel is the code it always was.
 An event function g is signed so that g < 0 before its event and g >= 0 once it has happened:
 in stick g = d F_req - F_s (breakaway in direction d), in slip g = -d ub' (the base halts).
 """
 import taichi as ti
 
 from .modal import SLIP, STICK
-from .propagate import modal_advance, modal_factors, physical
+from .propagate import ground_forcing, modal_advance, modal_factors, physical
 from .stribeck import stribeck_ramp
 
 TIME_TOL = 1e-11  # s: events are bracketed to this width (the paper asks for 1e-10 s)
 
 
 @ti.func
-def holding_force(n: ti.template(), floor: ti.template(), x, m_b: ti.f64, ag: ti.f64) -> ti.f64:
+def holding_force(n: ti.template(), pend: ti.template(), floor: ti.template(), bi: ti.i32, x, m_b: ti.f64,
+                  k_p: ti.f64, ub: ti.f64, ag: ti.f64) -> ti.f64:
     F = -m_b * ag
     for i in ti.static(range(n)):
-        F += floor[1, i] * x[i] + floor[2, i] * x[n + i]
+        F += floor[bi, 1, i] * x[i] + floor[bi, 2, i] * x[n + i]
+    if ti.static(pend):
+        F -= k_p * ub
     return F
 
 
 @ti.func
-def floor_momentum(n: ti.template(), floor: ti.template(), v):
+def floor_momentum(n: ti.template(), floor: ti.template(), bi: ti.i32, v):
     """(M_f r)^T of the rate half of a state-like vector v."""
     p = 0.0
     for i in ti.static(range(n)):
-        p += floor[0, i] * v[n + i]
+        p += floor[bi, 0, i] * v[n + i]
     return p
 
 
 @ti.func
-def floor_moment(n: ti.template(), floor: ti.template(), v):
+def floor_moment(n: ti.template(), floor: ti.template(), bi: ti.i32, v):
     """(M_f r)^T of the first n entries of v (the displacement half of a state)."""
     p = 0.0
     for i in ti.static(range(n)):
-        p += floor[0, i] * v[i]
+        p += floor[bi, 0, i] * v[i]
     return p
 
 
 @ti.func
-def advance(n: ti.template(), V_c, beta_c, floor: ti.template(),
-            m_t: ti.f64, phase: ti.i32, fac, y0, x0, ub0: ti.f64, vb0: ti.f64,
+def advance(n: ti.template(), nm: ti.template(), pend: ti.template(), V_c, beta_c, betag_c,
+            floor: ti.template(), bi: ti.i32, m_t: ti.f64, phase: ti.i32, fac, y0, x0, ub0: ti.f64, vb0: ti.f64,
             F0: ti.f64, s1: ti.f64, s2: ti.f64, a0: ti.f64, sa: ti.f64, tau: ti.f64):
     """State after tau in `phase` with ground acceleration a0 + sa t and, in slip, friction
-    F0 + s1 t + s2 t^2. Stick is driven by ug'', slip only by F (kernels/modal.py)."""
+    F0 + s1 t + s2 t^2. Stick is driven by ug''; a flat slider's slip only by F, a
+    pendulum's by F and ug'' (kernels/modal.py)."""
     u0, u1, u2 = F0, s1, s2
     if phase == STICK:
         u0, u1, u2 = a0, sa, 0.0
-    y1 = modal_advance(n, fac, beta_c, y0, u0, u1, u2)
-    x1 = physical(n, V_c, y1)
+    y1 = modal_advance(nm, fac, beta_c, y0, u0, u1, u2)
     ub, vb = ub0, 0.0
-    if phase == SLIP:
-        t2, t3 = tau * tau, tau ** 3
-        impulse = F0 * tau + 0.5 * s1 * t2 + s2 * t3 / 3.0
-        moment = 0.5 * F0 * t2 + s1 * t3 / 6.0 + s2 * t2 * t2 / 12.0
-        dp = floor_momentum(n, floor, x1) - floor_momentum(n, floor, x0)
-        dq = floor_moment(n, floor, x1) - floor_moment(n, floor, x0) - floor_momentum(n, floor, x0) * tau
-        vb = vb0 - (dp + impulse) / m_t - (a0 * tau + 0.5 * sa * t2)
-        ub = ub0 + vb0 * tau - (dq + moment) / m_t - (0.5 * a0 * t2 + sa * t3 / 6.0)
+    x1 = ti.Vector.zero(ti.f64, 2 * n)
+    if ti.static(pend):
+        if phase == SLIP:
+            y1 += ground_forcing(nm, fac, betag_c, a0, sa)
+        z1 = physical(nm, V_c, y1)
+        for i in ti.static(range(n)):
+            x1[i], x1[n + i] = z1[i], z1[nm + i]
+        if phase == SLIP:
+            ub, vb = z1[n], z1[2 * nm - 1]
+    else:
+        x1 = physical(n, V_c, y1)
+        if phase == SLIP:
+            t2, t3 = tau * tau, tau ** 3
+            impulse = F0 * tau + 0.5 * s1 * t2 + s2 * t3 / 3.0
+            moment = 0.5 * F0 * t2 + s1 * t3 / 6.0 + s2 * t2 * t2 / 12.0
+            dp = floor_momentum(n, floor, bi, x1) - floor_momentum(n, floor, bi, x0)
+            dq = floor_moment(n, floor, bi, x1) - floor_moment(n, floor, bi, x0) - floor_momentum(n, floor, bi, x0) * tau
+            vb = vb0 - (dp + impulse) / m_t - (a0 * tau + 0.5 * sa * t2)
+            ub = ub0 + vb0 * tau - (dq + moment) / m_t - (0.5 * a0 * t2 + sa * t3 / 6.0)
     return y1, x1, ub, vb
 
 
 @ti.func
-def rates(n: ti.template(), acc_c, floor: ti.template(), m_t: ti.f64, phase: ti.i32, x,
-          ag: ti.f64, F: ti.f64):
-    """Floor accelerations u'' (rel. base) and the base acceleration ub''."""
+def rates(n: ti.template(), pend: ti.template(), acc_c, floor: ti.template(), bi: ti.i32, m_t: ti.f64,
+          k_p: ti.f64, phase: ti.i32, x, ub: ti.f64, ag: ti.f64, F: ti.f64):
+    """Floor accelerations u'' (rel. base) and the base acceleration ub''. In slip the
+    floors feel the base force F + k_p ub (kernels/modal.py)."""
     u_in = ag
     if phase == SLIP:
         u_in = F
+        if ti.static(pend):
+            u_in += k_p * ub
     acc = ti.Vector.zero(ti.f64, n)
     for i in ti.static(range(n)):
         acc[i] = acc_c[i, 2 * n] * u_in
@@ -80,32 +101,34 @@ def rates(n: ti.template(), acc_c, floor: ti.template(), m_t: ti.f64, phase: ti.
             acc[i] += acc_c[i, j] * x[j]
     ab = 0.0
     if phase == SLIP:
-        ab = -(floor_moment(n, floor, acc) + F) / m_t - ag
+        ab = -(floor_moment(n, floor, bi, acc) + u_in) / m_t - ag
     return acc, ab
 
 
 @ti.func
-def phase_signal_value(n: ti.template(), floor: ti.template(), m_b: ti.f64, phase: ti.i32, x,
-                       vb: ti.f64, ag: ti.f64) -> ti.f64:
+def phase_signal_value(n: ti.template(), pend: ti.template(), floor: ti.template(), bi: ti.i32, m_b: ti.f64,
+                       k_p: ti.f64, phase: ti.i32, x, ub: ti.f64, vb: ti.f64, ag: ti.f64) -> ti.f64:
     """What ends the phase: in stick the holding force F_req (breakaway at |F_req| = F_s),
     in slip the base speed (halt at 0)."""
     q = vb
     if phase == STICK:
-        q = holding_force(n, floor, x, m_b, ag)
+        q = holding_force(n, pend, floor, bi, x, m_b, k_p, ub, ag)
     return q
 
 
 @ti.func
-def phase_signal(n: ti.template(), floor: ti.template(), m_b: ti.f64, phase: ti.i32, x, acc,
-                 vb: ti.f64, ab: ti.f64, ag: ti.f64, sa: ti.f64):
+def phase_signal(n: ti.template(), pend: ti.template(), floor: ti.template(), bi: ti.i32, m_b: ti.f64,
+                 k_p: ti.f64, phase: ti.i32, x, acc, ub: ti.f64, vb: ti.f64, ab: ti.f64, ag: ti.f64,
+                 sa: ti.f64):
     """The phase signal and its rate (under FM3 a halt's rate leaves out the friction
-    ramp's own change: the bracket keeps the root search safe)."""
+    ramp's own change: the bracket keeps the root search safe). In stick the base is held,
+    so the restoring force k_p ub is constant."""
     q, dq = vb, ab
     if phase == STICK:
-        q = holding_force(n, floor, x, m_b, ag)
+        q = holding_force(n, pend, floor, bi, x, m_b, k_p, ub, ag)
         dq = -m_b * sa
         for i in ti.static(range(n)):
-            dq += floor[1, i] * x[n + i] + floor[2, i] * acc[i]
+            dq += floor[bi, 1, i] * x[n + i] + floor[bi, 2, i] * acc[i]
     return q, dq
 
 
@@ -136,38 +159,40 @@ def hermite_root(g0: ti.f64, dg0: ti.f64, g1: ti.f64, dg1: ti.f64, tau: ti.f64) 
 
 
 @ti.func
-def halt_ramp(n: ti.template(), lam_c, beta_c, cv_c, floor: ti.template(), m_t: ti.f64,
-              phase: ti.i32, stribeck: ti.i32, fac, y0, x0, vb0: ti.f64, F0: ti.f64, a0: ti.f64,
-              sa: ti.f64, t: ti.f64, d: ti.f64, F_d: ti.f64, F_s: ti.f64, vs: ti.f64, dl: ti.f64,
-              F_N: ti.f64):
+def halt_ramp(n: ti.template(), nm: ti.template(), pend: ti.template(), lam_c, beta_c, betag_c, cv_c,
+              floor: ti.template(), bi: ti.i32, m_t: ti.f64, phase: ti.i32, stribeck: ti.i32, fac, y0, x0,
+              vb0: ti.f64, F0: ti.f64, a0: ti.f64, sa: ti.f64, t: ti.f64, d: ti.f64, F_d: ti.f64,
+              F_s: ti.f64, vs: ti.f64, dl: ti.f64, F_N: ti.f64):
     """Friction ramp (s1, s2) of a slip that halts after t: constant under FM1/FM2; under FM3
     collocated with F(t) = d F_s (kernels/stribeck.py)."""
     s1, s2 = 0.0, 0.0
     if phase == SLIP and stribeck == 1:
-        fac_mid = modal_factors(n, lam_c, 0.5 * t)
-        s1, s2, slid = stribeck_ramp(n, cv_c, beta_c, fac_mid, fac, y0, floor_momentum(n, floor, x0),
-                                     vb0, F0, a0, sa, t, m_t, d, F_d, F_s, vs, dl, F_N, 1, 0.0)
+        fac_mid = modal_factors(nm, lam_c, 0.5 * t)
+        s1, s2, slid = stribeck_ramp(nm, pend, cv_c, beta_c, betag_c, fac_mid, fac, y0,
+                                     floor_momentum(n, floor, bi, x0), vb0, F0, a0, sa, t,
+                                     m_t, d, F_d, F_s, vs, dl, F_N, 1, 0.0)
     return s1, s2
 
 
 @ti.func
-def locate_event(n: ti.template(), lam_c, V_c, beta_c, cv_c, acc_c, floor: ti.template(),
-                 m_b: ti.f64, m_t: ti.f64, phase: ti.i32, stribeck: ti.i32, y0, x0, ub0: ti.f64,
+def locate_event(n: ti.template(), nm: ti.template(), pend: ti.template(), lam_c, V_c, beta_c,
+                 betag_c, cv_c, acc_c, floor: ti.template(), bi: ti.i32, m_b: ti.f64, m_t: ti.f64, k_p: ti.f64,
+                 phase: ti.i32, stribeck: ti.i32, y0, x0, ub0: ti.f64,
                  vb0: ti.f64, F0: ti.f64, a0: ti.f64, sa: ti.f64, d: ti.f64, F_d: ti.f64,
                  F_s: ti.f64, vs: ti.f64, dl: ti.f64, F_N: ti.f64, hi: ti.f64,
-                 x1, vb1: ti.f64, F1: ti.f64):
-    """The event time in (0, hi], given g(hi) >= 0 at the trial end state (x1, vb1, F1), and
-    the state there (y, x, ub, vb) with the friction ramp (s1, s2) that led to it:
+                 x1, ub1: ti.f64, vb1: ti.f64, F1: ti.f64):
+    """The event time in (0, hi], given g(hi) >= 0 at the trial end state (x1, ub1, vb1, F1),
+    and the state there (y, x, ub, vb) with the friction ramp (s1, s2) that led to it:
     Newton steps from a cubic Hermite guess, safeguarded by the bracket (Numerical Recipes'
     rtsafe: bisect where Newton would leave it or converges slowly).
     A slip that has just begun has g(0) = 0: bisection finds where the base is seen moving."""
     sigma = d  # g = sigma q - offset
     if phase == SLIP:
         sigma = -d
-    acc0, ab0 = rates(n, acc_c, floor, m_t, phase, x0, a0, F0)
-    acc1, ab1 = rates(n, acc_c, floor, m_t, phase, x1, a0 + sa * hi, F1)
-    q0, dq0 = phase_signal(n, floor, m_b, phase, x0, acc0, vb0, ab0, a0, sa)
-    q1, dq1 = phase_signal(n, floor, m_b, phase, x1, acc1, vb1, ab1, a0 + sa * hi, sa)
+    acc0, ab0 = rates(n, pend, acc_c, floor, bi, m_t, k_p, phase, x0, ub0, a0, F0)
+    acc1, ab1 = rates(n, pend, acc_c, floor, bi, m_t, k_p, phase, x1, ub1, a0 + sa * hi, F1)
+    q0, dq0 = phase_signal(n, pend, floor, bi, m_b, k_p, phase, x0, acc0, ub0, vb0, ab0, a0, sa)
+    q1, dq1 = phase_signal(n, pend, floor, bi, m_b, k_p, phase, x1, acc1, ub1, vb1, ab1, a0 + sa * hi, sa)
     g0 = event_g(phase, q0, d, F_s)
     t = hermite_root(g0, sigma * dq0, event_g(phase, q1, d, F_s), sigma * dq1, hi)
     lo = 0.0
@@ -177,13 +202,15 @@ def locate_event(n: ti.template(), lam_c, V_c, beta_c, cv_c, acc_c, floor: ti.te
     y_t, x_t, ub_t, vb_t = y0, x0, ub0, vb0
     s1, s2 = 0.0, 0.0
     for it in range(100):
-        fac = modal_factors(n, lam_c, t)
-        s1, s2 = halt_ramp(n, lam_c, beta_c, cv_c, floor, m_t, phase, stribeck, fac, y0, x0, vb0,
-                           F0, a0, sa, t, d, F_d, F_s, vs, dl, F_N)
-        y_t, x_t, ub_t, vb_t = advance(n, V_c, beta_c, floor, m_t, phase, fac, y0, x0, ub0, vb0,
-                                       F0, s1, s2, a0, sa, t)
-        acc_t, ab_t = rates(n, acc_c, floor, m_t, phase, x_t, a0 + sa * t, F0 + (s1 + s2 * t) * t)
-        q, dq = phase_signal(n, floor, m_b, phase, x_t, acc_t, vb_t, ab_t, a0 + sa * t, sa)
+        fac = modal_factors(nm, lam_c, t)
+        s1, s2 = halt_ramp(n, nm, pend, lam_c, beta_c, betag_c, cv_c, floor, bi, m_t, phase, stribeck, fac,
+                           y0, x0, vb0, F0, a0, sa, t, d, F_d, F_s, vs, dl, F_N)
+        y_t, x_t, ub_t, vb_t = advance(n, nm, pend, V_c, beta_c, betag_c, floor, bi, m_t, phase, fac,
+                                       y0, x0, ub0, vb0, F0, s1, s2, a0, sa, t)
+        acc_t, ab_t = rates(n, pend, acc_c, floor, bi, m_t, k_p, phase, x_t, ub_t, a0 + sa * t,
+                            F0 + (s1 + s2 * t) * t)
+        q, dq = phase_signal(n, pend, floor, bi, m_b, k_p, phase, x_t, acc_t, ub_t, vb_t, ab_t,
+                             a0 + sa * t, sa)
         g = event_g(phase, q, d, F_s)
         dg = sigma * dq
         if g >= 0.0:

@@ -5,6 +5,9 @@ u(t) = u0 + s1 t + s2 t^2:   y(tau) = e^{lam tau} y0 + beta (u0 E1 + s1 E2 + 2 s
 E1 = (e^{lam tau} - 1) / lam,  E2 = (E1 - tau) / lam,  E3 = (E2 - tau^2 / 2) / lam
 (the integrals of e^{lam (tau - t)} times 1, t and t^2 / 2 over the step).
 
+A pendulum's slip adds the ground's ramp a0 + sa t through beta_g (`ground_forcing`).
+Buildings have a leading axis in every array (bi); the modal arrays have nm slots.
+
 The hot loop works on a local copy of the current phase's constants (`load_phase`), taken
 again at each phase change: local values need no reloads from memory the kernel also writes.
 """
@@ -23,29 +26,34 @@ def cdiv(ar, ai, br, bi):
 
 
 @ti.func
-def load_phase(n: ti.template(), lam: ti.template(), V: ti.template(), beta: ti.template(),
-               cv: ti.template(), A: ti.template(), b: ti.template(), p: ti.i32):
-    """Phase p's eigenvalues and their inverses (n, 4), V as (2n, 2n) with (re, im) in
-    columns 2k, 2k+1, beta and cv (n, 2), and the floor-acceleration rows [A_(n+i, :) | b_(n+i)]
-    as (n, 2n + 1)."""
-    lam_c = ti.Matrix.zero(ti.f64, n, 4)  # lam and 1 / lam (re, im)
-    V_c = ti.Matrix.zero(ti.f64, 2 * n, 2 * n)
-    beta_c = ti.Matrix.zero(ti.f64, n, 2)
-    cv_c = ti.Matrix.zero(ti.f64, n, 2)
+def load_phase(n: ti.template(), nm: ti.template(), pend: ti.template(), lam: ti.template(),
+               V: ti.template(), beta: ti.template(), beta_g: ti.template(), cv: ti.template(),
+               A: ti.template(), b: ti.template(), bi: ti.i32, p: ti.i32):
+    """Building bi's phase p: the nm modes' eigenvalues and their inverses (nm, 4), V as
+    (2nm, 2nm) with (re, im) in columns 2k, 2k+1, beta, beta_g (a pendulum's slip: per unit
+    ug'') and cv (nm, 2), and the floor-acceleration rows [A_(n+i, :) | b_(n+i)] as (n, 2n + 1)."""
+    lam_c = ti.Matrix.zero(ti.f64, nm, 4)  # lam and 1 / lam (re, im)
+    V_c = ti.Matrix.zero(ti.f64, 2 * nm, 2 * nm)
+    beta_c = ti.Matrix.zero(ti.f64, nm, 2)
+    betag_c = ti.Matrix.zero(ti.f64, nm, 2)
+    cv_c = ti.Matrix.zero(ti.f64, nm, 2)
     acc_c = ti.Matrix.zero(ti.f64, n, 2 * n + 1)
-    for k in range(n):
+    for k in range(nm):
         for c in range(2):
-            lam_c[k, c] = lam[p, k, c]
-            beta_c[k, c] = beta[p, k, c]
-            cv_c[k, c] = cv[p, k, c]
-            for j in range(2 * n):
-                V_c[j, 2 * k + c] = V[p, j, k, c]
-        inv = cdiv(1.0, 0.0, lam[p, k, 0], lam[p, k, 1])
+            lam_c[k, c] = lam[bi, p, k, c]
+            beta_c[k, c] = beta[bi, p, k, c]
+            if ti.static(pend):
+                betag_c[k, c] = beta_g[bi, p, k, c]
+            cv_c[k, c] = cv[bi, p, k, c]
+            for j in range(2 * nm):
+                V_c[j, 2 * k + c] = V[bi, p, j, k, c]
+        inv = cdiv(1.0, 0.0, lam[bi, p, k, 0], lam[bi, p, k, 1])
         lam_c[k, 2], lam_c[k, 3] = inv[0], inv[1]
+    for k in range(n):
         for j in range(2 * n):
-            acc_c[k, j] = A[p, n + k, j]
-        acc_c[k, 2 * n] = b[p, n + k]
-    return lam_c, V_c, beta_c, cv_c, acc_c
+            acc_c[k, j] = A[bi, p, n + k, j]
+        acc_c[k, 2 * n] = b[bi, p, n + k]
+    return lam_c, V_c, beta_c, betag_c, cv_c, acc_c
 
 
 @ti.func
@@ -80,6 +88,17 @@ def modal_advance(n: ti.template(), fac, beta_c, y, u0: ti.f64, s1: ti.f64, s2: 
 
 
 @ti.func
+def ground_forcing(nm: ti.template(), fac, betag_c, a0: ti.f64, sa: ti.f64):
+    """A pendulum's slip: what the ground acceleration a0 + sa t adds to y over the step."""
+    y = ti.Matrix.zero(ti.f64, nm, 2)
+    for k in ti.static(range(nm)):
+        forced = cmul(betag_c[k, 0], betag_c[k, 1], a0 * fac[k, 2] + sa * fac[k, 4],
+                      a0 * fac[k, 3] + sa * fac[k, 5])
+        y[k, 0], y[k, 1] = forced[0], forced[1]
+    return y
+
+
+@ti.func
 def real_dot(n: ti.template(), c, y) -> ti.f64:
     """2 Re(c . y): a physical functional of the modal state."""
     s = 0.0
@@ -99,13 +118,24 @@ def physical(n: ti.template(), V_c, y):
 
 
 @ti.func
-def modal(n: ti.template(), W: ti.template(), p: ti.i32, x):
-    """y = W x (at a phase change)."""
-    y = ti.Matrix.zero(ti.f64, n, 2)
-    for k in range(n):
-        for j in range(2 * n):
-            y[k, 0] += W[p, k, j, 0] * x[j]
-            y[k, 1] += W[p, k, j, 1] * x[j]
+def modal(n: ti.template(), nm: ti.template(), pend: ti.template(), W: ti.template(), bi: ti.i32,
+          p: ti.i32, x, ub: ti.f64, vb: ti.f64):
+    """y = W x (at a phase change); on a pendulum y = W z, z = [u_f, ub, u_f', vb]."""
+    y = ti.Matrix.zero(ti.f64, nm, 2)
+    if ti.static(pend):
+        z = ti.Vector.zero(ti.f64, 2 * nm)
+        for i in ti.static(range(n)):
+            z[i], z[nm + i] = x[i], x[n + i]
+        z[n], z[2 * nm - 1] = ub, vb
+        for k in range(nm):
+            for j in range(2 * nm):
+                y[k, 0] += W[bi, p, k, j, 0] * z[j]
+                y[k, 1] += W[bi, p, k, j, 1] * z[j]
+    else:
+        for k in range(n):
+            for j in range(2 * n):
+                y[k, 0] += W[bi, p, k, j, 0] * x[j]
+                y[k, 1] += W[bi, p, k, j, 1] * x[j]
     return y
 
 

@@ -9,7 +9,7 @@ middle value is solved for.
 import taichi as ti
 
 from .friction import stribeck_force
-from .propagate import cmul, modal_advance, real_dot
+from .propagate import cmul, ground_forcing, modal_advance, real_dot
 
 NEWTON_ITERATIONS = 12
 
@@ -21,23 +21,30 @@ def ramp(F0: ti.f64, F_mid: ti.f64, F_end: ti.f64, tau: ti.f64):
 
 
 @ti.func
-def speed_affine(n: ti.template(), fac, cv_c, beta_c, y0, p0: ti.f64, vb0: ti.f64, F0: ti.f64,
-                 a0: ti.f64, sa: ti.f64, t: ti.f64, m_t: ti.f64):
-    """The base speed after t of slip as A + B1 s1 + B2 s2 (momentum balance,
-    kernels/phases.py); p0 = (M_f r)^T u' at the start."""
-    p = real_dot(n, cv_c, modal_advance(n, fac, beta_c, y0, F0, 0.0, 0.0))
-    p1, p2 = 0.0, 0.0  # d(M_f r)^T u' / ds1, / ds2
-    for k in ti.static(range(n)):
+def speed_affine(nm: ti.template(), pend: ti.template(), fac, cv_c, beta_c, betag_c, y0, p0: ti.f64,
+                 vb0: ti.f64, F0: ti.f64, a0: ti.f64, sa: ti.f64, t: ti.f64, m_t: ti.f64):
+    """The base speed after t of slip as A + B1 s1 + B2 s2: on a flat slider from the
+    momentum balance (kernels/phases.py), p0 = (M_f r)^T u' at the start; on a pendulum
+    read off the modal state (cv: the base speed's row of V)."""
+    y_const = modal_advance(nm, fac, beta_c, y0, F0, 0.0, 0.0)
+    if ti.static(pend):
+        y_const += ground_forcing(nm, fac, betag_c, a0, sa)
+    p = real_dot(nm, cv_c, y_const)
+    p1, p2 = 0.0, 0.0  # d(2 Re(cv . y)) / ds1, / ds2
+    for k in ti.static(range(nm)):
         b2 = cmul(beta_c[k, 0], beta_c[k, 1], fac[k, 4], fac[k, 5])
         b3 = cmul(beta_c[k, 0], beta_c[k, 1], fac[k, 6], fac[k, 7])
         p1 += 2.0 * (cv_c[k, 0] * b2[0] - cv_c[k, 1] * b2[1])
         p2 += 4.0 * (cv_c[k, 0] * b3[0] - cv_c[k, 1] * b3[1])
-    A = vb0 - (p - p0 + F0 * t) / m_t - (a0 * t + 0.5 * sa * t * t)
-    return A, -(p1 + 0.5 * t * t) / m_t, -(p2 + t ** 3 / 3.0) / m_t
+    A, B1, B2 = p, p1, p2
+    if ti.static(not pend):
+        A = vb0 - (p - p0 + F0 * t) / m_t - (a0 * t + 0.5 * sa * t * t)
+        B1, B2 = -(p1 + 0.5 * t * t) / m_t, -(p2 + t ** 3 / 3.0) / m_t
+    return A, B1, B2
 
 
 @ti.func
-def stribeck_ramp(n: ti.template(), cv_c, beta_c, fac_mid, fac_end, y0, p0: ti.f64, vb0: ti.f64,
+def stribeck_ramp(nm: ti.template(), pend: ti.template(), cv_c, beta_c, betag_c, fac_mid, fac_end, y0, p0: ti.f64, vb0: ti.f64,
                   F0: ti.f64, a0: ti.f64, sa: ti.f64, tau: ti.f64, m_t: ti.f64, d: ti.f64,
                   F_d: ti.f64, F_s: ti.f64, vs: ti.f64, dl: ti.f64, F_N: ti.f64, halting: ti.i32,
                   dF_guess: ti.f64):
@@ -45,8 +52,10 @@ def stribeck_ramp(n: ti.template(), cv_c, beta_c, fac_mid, fac_end, y0, p0: ti.f
     a first guess of slope dF_guess. slid is False when the base would halt inside the
     segment (an event for the caller). With halting = 1 the segment ends at the halt:
     F(tau) = d F_s."""
-    Am, B1m, B2m = speed_affine(n, fac_mid, cv_c, beta_c, y0, p0, vb0, F0, a0, sa, 0.5 * tau, m_t)
-    Ae, B1e, B2e = speed_affine(n, fac_end, cv_c, beta_c, y0, p0, vb0, F0, a0, sa, tau, m_t)
+    Am, B1m, B2m = speed_affine(nm, pend, fac_mid, cv_c, beta_c, betag_c, y0, p0, vb0, F0, a0, sa,
+                                0.5 * tau, m_t)
+    Ae, B1e, B2e = speed_affine(nm, pend, fac_end, cv_c, beta_c, betag_c, y0, p0, vb0, F0, a0, sa,
+                                tau, m_t)
     # d(speed)/d(F_mid), d(speed)/d(F_end) through (s1, s2)
     jm_m, jm_e = (4.0 * B1m - 4.0 * B2m / tau) / tau, (-B1m + 2.0 * B2m / tau) / tau
     je_m, je_e = (4.0 * B1e - 4.0 * B2e / tau) / tau, (-B1e + 2.0 * B2e / tau) / tau
