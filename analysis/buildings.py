@@ -1,11 +1,13 @@
-"""Shear buildings on a sliding base mat: masses, stiffnesses, classical modal damping.
+"""Shear buildings on a sliding base mat: masses, stiffnesses, classical modal damping, and
+the isolator under the mat: a flat slider, or a friction pendulum of radius R whose curved
+surface adds the restoring force W / R u_b (W = m_t g, the weight the friction carries).
 
 Floor displacements are relative to the base mat, lists bottom storey first, SI units.
 """
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -20,6 +22,7 @@ except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
 G = 9.81  # m/s^2, the paper's value
+ISOLATORS = ("flat", "pendulum")
 
 
 @dataclass(frozen=True)
@@ -29,9 +32,12 @@ class Building:
     stiffnesses: tuple[float, ...]   # storey stiffnesses k_1..k_N (N/m)
     base_mass: float                 # m_b (kg)
     damping_ratio: float = 0.05      # in every fixed-base mode
+    isolator: str = "flat"           # "flat" slider or friction "pendulum"
+    radius: float = math.inf         # m: the pendulum's surface radius (flat: none)
 
     def __post_init__(self):
         src = self.name
+        check_isolator(self.isolator, self.radius, src)
         if len(self.masses) != len(self.stiffnesses):
             raise InputError(f"masses has {len(self.masses)} entries but stiffnesses has "
                              f"{len(self.stiffnesses)}", source=src)
@@ -52,6 +58,25 @@ class Building:
     def total_mass(self) -> float:
         """m_t: base plus storeys; the normal force is m_t g."""
         return self.base_mass + sum(self.masses)
+
+    @property
+    def restoring_stiffness(self) -> float:
+        """k_p = W / R (N/m) of a pendulum, 0 on a flat slider."""
+        return self.total_mass * G / self.radius if self.isolator == "pendulum" else 0.0
+
+    def on(self, isolator: str | None, radius: float | None, source: str) -> "Building":
+        """The building on another isolator: a radius alone means a pendulum; an isolator
+        alone keeps the building's radius (a pendulum needs one)."""
+        if isolator is None and radius is None:
+            return self
+        isolator = "pendulum" if isolator is None else isolator
+        if radius is None:
+            radius = self.radius if isolator == "pendulum" else math.inf
+        check_isolator(isolator, radius, source)
+        return replace(self, isolator=isolator, radius=radius)
+
+    def describe_isolator(self) -> str:
+        return "flat slider" if self.isolator == "flat" else f"friction pendulum R={self.radius:g} m"
 
     @property
     def M_f(self) -> np.ndarray:
@@ -86,6 +111,21 @@ class Building:
         return M @ phi @ np.diag(2.0 * self.damping_ratio * w) @ phi.T @ M
 
 
+def check_isolator(isolator, radius, source: str) -> None:
+    """'flat' with no radius, or 'pendulum' with a finite radius > 0 (m); else InputError."""
+    if isolator not in ISOLATORS:
+        raise InputError(f"isolator = {isolator!r} is not known; use {' or '.join(ISOLATORS)}",
+                         source=source)
+    if isinstance(radius, bool) or not isinstance(radius, (int, float)):
+        raise InputError(f"radius = {radius!r} is not a number", source=source)
+    if isolator == "pendulum" and not (math.isfinite(radius) and radius > 0):
+        raise InputError(f"radius = {radius!r} must be a finite number > 0 (m) for a pendulum",
+                         source=source)
+    if isolator == "flat" and radius != math.inf:
+        raise InputError(f"radius = {radius!r} is given with isolator = 'flat'; a radius is "
+                         "the pendulum's", source=source)
+
+
 PAPER_BASE_MASS = 470.0  # kg, as the paper states it
 
 
@@ -114,6 +154,7 @@ def rigid_block(mass: float = 1000.0) -> Building:
 
 
 PRESETS = ("paper-4story[:m_b=<base mass kg>]", "paper-sdof:T=<period s>", "rigid-block[:m=<mass kg>]")
+# every preset also takes R=<radius m>: the building on a friction pendulum
 # preset -> how it is made, its one parameter, and whether that must be given
 _PRESETS = {"paper-4story": (paper_4story, "m_b", False), "paper-sdof": (paper_sdof, "T", True),
             "rigid-block": (rigid_block, "m", False)}
@@ -134,13 +175,20 @@ def _preset(spec: str) -> Building:
         except ValueError:
             raise InputError(f"parameter {item!r} of building {spec!r} is not KEY=NUMBER",
                              source="--building") from None
-    other = sorted(set(params) - {key})
+    other = sorted(set(params) - {key, "R"})
     if other:
-        raise InputError(f"building {spec!r}: {name} takes {key} only, not {other[0]!r} "
-                         f"({usage})", source="--building")
+        raise InputError(f"building {spec!r}: {name} takes {key} and R only, not {other[0]!r} "
+                         f"({usage}, R=<radius m> for a pendulum)", source="--building")
     if needed and key not in params:
         raise InputError(f"building {spec!r} needs {key} ({usage})", source="--building")
-    return make(params[key]) if key in params else make()
+    building = make(params[key]) if key in params else make()
+    if "R" not in params:
+        return building
+    if not (math.isfinite(params["R"]) and params["R"] > 0):
+        raise InputError(f"building {spec!r}: R = {params['R']!r} must be a finite radius > 0 "
+                         "(m)", source="--building")
+    return replace(building, name=f"{building.name}{':' if ':' not in building.name else ','}"
+                   f"R={params['R']:g}", isolator="pendulum", radius=params["R"])
 
 
 def _from_toml(path: Path) -> Building:
@@ -148,7 +196,7 @@ def _from_toml(path: Path) -> Building:
         data = tomllib.loads(read_text(path))
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"not valid TOML: {exc}", source=str(path)) from None
-    known = {"masses", "stiffnesses", "base_mass", "damping_ratio", "name"}
+    known = {"masses", "stiffnesses", "base_mass", "damping_ratio", "name", "isolator", "radius"}
     unknown = sorted(set(data) - known)
     if unknown:
         raise InputError(f"unknown key {unknown[0]!r} (known: {', '.join(sorted(known))})",
@@ -162,14 +210,17 @@ def _from_toml(path: Path) -> Building:
         for i, v in enumerate(data[key]):
             if isinstance(v, bool) or not isinstance(v, (int, float)):
                 raise InputError(f"{key}[{i}] = {v!r} is not a number", source=str(path))
-    for key in ("base_mass", "damping_ratio"):
+    for key in ("base_mass", "damping_ratio", "radius"):
         v = data.get(key, 0.05)
         if isinstance(v, bool) or not isinstance(v, (int, float)):
             raise InputError(f"{key} = {v!r} is not a number", source=str(path))
+    # a radius alone means a pendulum, as R= in a preset does
+    isolator = data.get("isolator", "pendulum" if "radius" in data else "flat")
     try:
         return Building(str(data.get("name", path.stem)), tuple(float(v) for v in data["masses"]),
                         tuple(float(v) for v in data["stiffnesses"]), float(data["base_mass"]),
-                        float(data.get("damping_ratio", 0.05)))
+                        float(data.get("damping_ratio", 0.05)), isolator,
+                        float(data.get("radius", math.inf)))
     except InputError as exc:
         raise InputError(str(exc).split(": ", 1)[-1], source=str(path)) from None
 
@@ -188,6 +239,6 @@ def engine_systems(b: Building):
     """The engine's stick and slip phase systems of a building. A building whose modes are
     overdamped in a phase (a base mass of 1e-300 kg, say) cannot be integrated: bad input."""
     try:
-        return phase_systems(b.M_f, b.K_f, b.C_f, b.base_mass)
+        return phase_systems(b.M_f, b.K_f, b.C_f, b.base_mass, b.restoring_stiffness)
     except ValueError as exc:
         raise InputError(str(exc), source=b.name) from None

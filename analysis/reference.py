@@ -198,12 +198,13 @@ def _breakaway_event(structure: _System, ground):
     return event
 
 
-def _stop_event(s: int, t_start: float):
+def _stop_event(s: int, t_start: float, touch: float = 0.0):
     # v_b returns to zero against the sliding direction. A slip from rest starts at v_b = 0:
     # that zero is where the base leaves rest, not a stop, and brentq would return it at once
     # (the bracket's left end), so it reads as positive and the crossing inside the step is found.
+    # touch: a speed past zero that is still round-off, not a halt (a rising law, below)
     def event(t, y):
-        return 1.0 if t == t_start else s * y[-1]
+        return 1.0 if t == t_start else s * y[-1] + touch
     event.terminal, event.direction = True, -1.0
     return event
 
@@ -231,6 +232,7 @@ def _integrate(structure: _System, acc: np.ndarray, dt: float, rtol: float):
     segments, events = [], []
     F_s = structure.friction.F_s
     slides = math.isfinite(F_s)
+    rising = F_s < structure.friction.F_d
     for k in range(len(acc) - 1):
         ground, t_end = _ground_piece(acc, dt, k), (k + 1) * dt
         count = 0
@@ -247,7 +249,13 @@ def _integrate(structure: _System, acc: np.ndarray, dt: float, rtol: float):
                 rhs = _stick_rhs(structure, ground)
                 events_fn = [_breakaway_event(structure, ground)] if slides else None
             else:
-                rhs, events_fn = _slip_rhs(structure, ground, s), [_stop_event(s, t)]
+                # Under a rising law (Constantinou's, F_s < F_d) a slip from rest creeps, its
+                # speed held where the law meets the holding force; with delta < 1 the law is
+                # infinitely steep there and the explicit steps dip the speed below zero by
+                # round-off: each dip read as a halt would stop the base, which breaks away
+                # again at once, forever. A dip of under _GRAZE_SPEED is not a halt.
+                rhs = _slip_rhs(structure, ground, s)
+                events_fn = [_stop_event(s, t, _GRAZE_SPEED if rising else 0.0)]
             res = solve_ivp(rhs, (t, t_end), y, method="DOP853", rtol=rtol, atol=atol,
                             dense_output=True, events=events_fn)
             if res.status < 0:

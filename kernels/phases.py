@@ -194,13 +194,27 @@ def locate_event(n: ti.template(), nm: ti.template(), pend: ti.template(), lam_c
     q0, dq0 = phase_signal(n, pend, floor, bi, m_b, k_p, phase, x0, acc0, ub0, vb0, ab0, a0, sa)
     q1, dq1 = phase_signal(n, pend, floor, bi, m_b, k_p, phase, x1, acc1, ub1, vb1, ab1, a0 + sa * hi, sa)
     g0 = event_g(phase, q0, d, F_s)
+    y_t, x_t, ub_t, vb_t = y0, x0, ub0, vb0
+    s1, s2 = 0.0, 0.0
     t = hermite_root(g0, sigma * dq0, event_g(phase, q1, d, F_s), sigma * dq1, hi)
+    if phase == SLIP and stribeck == 1 and F_s < F_d:
+        # a rising law's trial ramp flags a halt where the true motion halts, sticks for a
+        # moment and breaks away the same way inside the segment, so the base may be moving
+        # again at hi: bring hi in until the base is past its halt there
+        for _ in range(60):
+            fac = modal_factors(nm, lam_c, hi)
+            s1, s2 = halt_ramp(n, nm, pend, lam_c, beta_c, betag_c, cv_c, floor, bi, m_t, phase,
+                               stribeck, fac, y0, x0, vb0, F0, a0, sa, hi, d, F_d, F_s, vs, dl, F_N)
+            y_t, x_t, ub_t, vb_t = advance(n, nm, pend, V_c, beta_c, betag_c, floor, bi, m_t, phase,
+                                           fac, y0, x0, ub0, vb0, F0, s1, s2, a0, sa, hi)
+            if event_g(phase, vb_t, d, F_s) >= 0.0:
+                break
+            hi *= 0.5
+        t = hi
     lo = 0.0
     have_lo = g0 < 0.0
     step = hi
     step_old = hi
-    y_t, x_t, ub_t, vb_t = y0, x0, ub0, vb0
-    s1, s2 = 0.0, 0.0
     for it in range(100):
         fac = modal_factors(nm, lam_c, t)
         s1, s2 = halt_ramp(n, nm, pend, lam_c, beta_c, betag_c, cv_c, floor, bi, m_t, phase, stribeck, fac,

@@ -44,14 +44,15 @@ def speed_affine(nm: ti.template(), pend: ti.template(), fac, cv_c, beta_c, beta
 
 
 @ti.func
-def stribeck_ramp(nm: ti.template(), pend: ti.template(), cv_c, beta_c, betag_c, fac_mid, fac_end, y0, p0: ti.f64, vb0: ti.f64,
-                  F0: ti.f64, a0: ti.f64, sa: ti.f64, tau: ti.f64, m_t: ti.f64, d: ti.f64,
+def stribeck_ramp(nm: ti.template(), pend: ti.template(), cv_c, beta_c, betag_c, fac_mid, fac_end,
+                  y0, p0: ti.f64, vb0: ti.f64, F0: ti.f64, a0: ti.f64, sa: ti.f64, tau: ti.f64, m_t: ti.f64, d: ti.f64,
                   F_d: ti.f64, F_s: ti.f64, vs: ti.f64, dl: ti.f64, F_N: ti.f64, halting: ti.i32,
                   dF_guess: ti.f64):
     """(s1, s2, slid): the collocated friction ramp over a slip segment of length tau, from
     a first guess of slope dF_guess. slid is False when the base would halt inside the
     segment (an event for the caller). With halting = 1 the segment ends at the halt:
-    F(tau) = d F_s."""
+    F(tau) = d F_s. Under a rising law (F_s < F_d) slid is read off the converged ramp: an
+    iterate past v = 0 is Newton's overshoot, not yet a halt."""
     Am, B1m, B2m = speed_affine(nm, pend, fac_mid, cv_c, beta_c, betag_c, y0, p0, vb0, F0, a0, sa,
                                 0.5 * tau, m_t)
     Ae, B1e, B2e = speed_affine(nm, pend, fac_end, cv_c, beta_c, betag_c, y0, p0, vb0, F0, a0, sa,
@@ -63,16 +64,23 @@ def stribeck_ramp(nm: ti.template(), pend: ti.template(), cv_c, beta_c, betag_c,
     if halting == 1:
         F_end = d * F_s
     slid = True
+    rising = F_s < F_d  # Constantinou's law: friction rises with speed from F_s at rest
     for _ in range(NEWTON_ITERATIONS):
         s1, s2 = ramp(F0, F_mid, F_end, tau)
         v_mid = Am + B1m * s1 + B2m * s2
         v_end = Ae + B1e * s1 + B2e * s2
-        if d * v_mid <= 0.0 or (halting == 0 and d * v_end <= 0.0):
-            slid = False
+        past = d * v_mid <= 0.0 or (halting == 0 and d * v_end <= 0.0)
+        slid = not past
+        if past and not rising:
             if halting == 1:
                 F_mid = d * F_s  # past the halt: the law's limit at v -> 0
             break
+        # a rising law read at |v| past v = 0 would push the base on the wrong way (and with
+        # delta < 1, infinitely steeply: a slip start chatters); there friction is the
+        # breakaway force, the law's value at rest, and Newton goes on (R is monotone in F)
         law_mid, k_mid = stribeck_force(d, v_mid, F_d, F_s, vs, dl)
+        if d * v_mid <= 0.0:
+            law_mid, k_mid = d * F_s, 0.0
         R_mid = F_mid - law_mid
         J11 = 1.0 - k_mid * jm_m
         if halting == 1:
@@ -81,6 +89,8 @@ def stribeck_ramp(nm: ti.template(), pend: ti.template(), cv_c, beta_c, betag_c,
                 break
         else:
             law_end, k_end = stribeck_force(d, v_end, F_d, F_s, vs, dl)
+            if d * v_end <= 0.0:
+                law_end, k_end = d * F_s, 0.0
             R_end = F_end - law_end
             J12, J21, J22 = -k_mid * jm_e, -k_end * je_m, 1.0 - k_end * je_e
             det = J11 * J22 - J12 * J21

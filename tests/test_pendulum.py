@@ -1,0 +1,255 @@
+"""The friction pendulum and velocity-strengthening FM3 against physics: closed forms,
+quadrature, the energy balance, the flat slider as R grows, and the independent reference
+solver (analysis/reference.py). Each test says where its reference comes from and how close
+the engine came.
+"""
+import math
+
+import numpy as np
+import pytest
+from scipy import integrate, optimize
+
+from analysis.buildings import G, paper_4story, paper_sdof, rigid_block
+from analysis.motions.records import load_record
+from analysis.reference import reference_response
+from kernels.batch import Batch, PackedRecords, run_batch
+from kernels.friction import FM1, FM2, FM3
+from kernels.modal import phase_systems
+
+NAMES = {FM1: "FM1", FM2: "FM2", FM3: "FM3"}
+PEAKS = ("base_disp_max", "top_disp_max", "top_acc_max", "drift_max")
+
+
+def simulate(building, acc, dt, model, radius=math.inf, mu_d=0.05, mu_s=None, v_s=0.0423,
+             delta=1.0, **kw):
+    """Simulations of one building on one record (parameters broadcast); radius inf: flat."""
+    p = np.broadcast_arrays(np.atleast_1d(model), mu_d, mu_s if mu_s is not None else mu_d,
+                            v_s, delta)
+    batch = Batch(p[0].astype(int), p[1], p[2], p[3], p[4], np.zeros(len(p[0]), int),
+                  np.ones(len(p[0])))
+    k_p = building.total_mass * G / radius  # W / R: 0 on a flat slider
+    systems = phase_systems(building.M_f, building.K_f, building.C_f, building.base_mass, k_p)
+    return run_batch(systems, PackedRecords.pack([(acc, dt)]), batch, g=G, **kw)
+
+
+def halts(history):
+    """Times where the base speed is set to exactly zero in slip (located halts)."""
+    return history["time"][(history["phase"] == 1) & (history["base_vel"] == 0.0)]
+
+
+# --- free vibration ----------------------------------------------------------------------------
+
+def test_frictionless_pendulum_swings_at_its_period():
+    # mu = 0: the block is a pendulum, ub'' = -(g / R) ub after the ground pulse, period
+    # 2 pi sqrt(R / g) whatever the amplitude (the engine's slip is exact in closed form).
+    # Its halts (vb = 0, located events) come every half period. Measured 5e-13 (the issue
+    # asks 1e-9); 2e-12 allowed.
+    R, dt = 2.0, 0.01
+    acc = np.zeros(2001)
+    acc[1:20] = 1.0  # a push, then free swinging
+    res = simulate(rigid_block(1000.0), acc, dt, FM1, radius=R, mu_d=0.0, history=[0])
+    t = halts(res.histories[0])
+    t = t[t > 0.5]
+    assert len(t) >= 10
+    assert np.diff(t) * 2 == pytest.approx(np.full(len(t) - 1, 2 * math.pi * math.sqrt(R / G)),
+                                           rel=2e-12)
+    assert res.peaks["anomalies"][0] == 0
+
+
+# --- breakaway from an off-centre rest under a ramp, in closed form ----------------------------
+
+def ramp_events(m, R, mu_d, mu_s, j):
+    """Rigid block on a pendulum under ug'' = j t, in closed form: it holds until
+    m j t1 = mu_s W, slides (ub'' + w^2 ub = -j t + mu_d g, w^2 = g / R: harmonic about a
+    moving centre) until its speed returns to zero at t2, sticks there off-centre at ub*,
+    and breaks away again when the ground force plus the restoring force, m j t3 - k_p ub*,
+    reaches mu_s W."""
+    w2 = G / R
+    w = math.sqrt(w2)
+    t1 = mu_s * G / j
+    # ub(t) = A cos w s + B sin w s - (j t - mu_d g) / w^2, s = t - t1, ub(t1) = ub'(t1) = 0
+    A, B = (j * t1 - mu_d * G) / w2, j / w ** 3
+
+    def ub(t):
+        s = t - t1
+        return A * math.cos(w * s) + B * math.sin(w * s) - (j * t - mu_d * G) / w2
+
+    def vb(t):
+        s = t - t1
+        return -A * w * math.sin(w * s) + B * w * math.cos(w * s) - j / w2
+
+    # the first return of the speed to zero after t1 (it leaves rest in the direction -1)
+    grid = t1 + np.linspace(1e-6, 2 * math.pi / w, 2001)
+    k = np.nonzero(np.array([vb(t) for t in grid]) >= 0.0)[0][0]
+    t2 = optimize.brentq(vb, grid[k - 1], grid[k], xtol=1e-15, rtol=1e-15)
+    u_star = ub(t2)
+    W = m * G
+    F_req = -m * j * t2 - m * w2 * u_star  # at the halt: holds if |F_req| <= mu_s W
+    assert abs(F_req) <= mu_s * W
+    t3 = (mu_s * W - m * w2 * u_star) / (m * j)  # -m j t3 - k_p ub* = -mu_s W
+    return t1, t2, t3, u_star
+
+
+@pytest.mark.parametrize("mu_s", [0.08, 0.10])
+def test_block_on_a_pendulum_breaks_away_where_ground_and_restoring_force_reach_mu_s_w(mu_s):
+    # FM2. The second breakaway is later than the flat slider's by k_p |ub*| / (m j): the
+    # curved surface pulls the stuck block back. (Under FM1 the speed only touches zero at
+    # t2, a graze: mu_s > mu_d makes the halt a crossing.) Measured 8e-15 s;
+    # 1e-13 s allowed. The reference solver: 2e-15 s, 1e-13 allowed.
+    m, R, mu_d, j, dt = 1000.0, 1.0, 0.05, 0.5, 0.01
+    model = FM2
+    t1, t2, t3, u_star = ramp_events(m, R, mu_d, mu_s, j)
+    assert u_star < -1e-3 and t3 - t1 > 0.5  # a real excursion, a real delay
+    acc = j * dt * np.arange(round((t3 + 0.2) / dt) + 1)
+    res = simulate(rigid_block(m), acc, dt, model, radius=R, mu_d=mu_d, mu_s=mu_s, history=[0])
+    h = res.histories[0]
+    changed = h["time"][1:][np.diff(h["phase"]) != 0]
+    assert changed == pytest.approx([t1, t2, t3], abs=1e-13)
+    ref = reference_response(np.zeros((0, 0)), np.zeros((0, 0)), np.zeros((0, 0)), m, acc, dt,
+                             NAMES[model], mu_d, mu_s=mu_s, radius=R, g=G)
+    assert [t for t, kind in ref.events] == pytest.approx([t1, t2, t3], abs=1e-13)
+
+
+# --- energy ------------------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def elcentro10(elcentro):
+    return load_record(str(elcentro), duration=10.0)
+
+
+def test_energy_balance_closes_with_the_restoring_springs_strain_energy(elcentro10):
+    # input = kinetic + strain (storeys and the pendulum's k_p ub^2 / 2) + viscous + friction.
+    # On 8 segments per step the quadrature of the energy integrals leaves at most 4.7e-8
+    # (measured); the spring's energy at the end is 9e-4 to 1.3e-2 of the input.
+    rec = elcentro10
+    res = simulate(paper_4story(), rec.acc * 1.5, rec.dt, [FM1, FM2, FM3, FM3], radius=2.0,
+                   mu_s=[0.05, 0.1, 0.1, 0.025], substeps=8)
+    assert np.all(res.peaks["energy_error"] < 2e-7), res.peaks["energy_error"]
+    assert np.all(np.abs(res.peaks["base_disp_residual"]) > 1e-3)  # the spring holds energy
+
+
+# --- the flat slider as R grows ----------------------------------------------------------------
+
+def test_pendulum_converges_to_the_flat_slider_as_the_radius_grows(elcentro10):
+    # k_p = W / R -> 0: the peaks approach the flat slider's, the differences falling about
+    # tenfold per tenfold radius, as a first-order perturbation in k_p does (measured 2.9e-2,
+    # 3.1e-3, 3.2e-4 at R = 1e2, 1e3, 1e4 m: ratios 9.2 and 9.9). FM1 and FM2 are exact.
+    rec = elcentro10
+    b = paper_sdof(0.5)
+    flat = simulate(b, rec.acc, rec.dt, [FM1, FM2], mu_s=[0.05, 0.1])
+    diffs = []
+    for R in (1e2, 1e3, 1e4):
+        res = simulate(b, rec.acc, rec.dt, [FM1, FM2], radius=R, mu_s=[0.05, 0.1])
+        diffs.append(max(abs(res.peaks[q][i] / flat.peaks[q][i] - 1)
+                         for q in PEAKS + ("base_disp_residual",) for i in range(2)))
+    assert diffs[2] < 6e-4
+    assert 7 < diffs[0] / diffs[1] < 13 and 7 < diffs[1] / diffs[2] < 13, diffs
+
+
+# --- velocity-strengthening FM3 against quadrature -----------------------------------------------
+#
+# m (ub'' + a0) = -F with a0 above the breakaway mu_s g: the block slides from t = 0 in the
+# direction -1 and, for a0 > mu_d g, never stops, so its speed w = |vb| obeys
+#     dw/dt = a0 - g (mu_d - (mu_d - mu_s) exp(-(w / v_s)^delta))
+# (Constantinou's law: friction rising from mu_s at rest to mu_d); t(W) = int_0^W dw / (dw/dt)
+# and the distance slid x(W) = int_0^W w dw / (dw/dt). With mu_s g < a0 < mu_d g the block
+# creeps towards the speed where mu(w) g = a0, which it never reaches.
+
+SLOW, FAST, V_S, T, DT = 0.05, 0.10, 0.0423, 1.0, 0.01
+
+
+def strengthening_slide(a0, delta):
+    def rate(w):
+        return a0 - G * (FAST - (FAST - SLOW) * math.exp(-(w / V_S) ** delta))
+
+    def quad(f, W):
+        return integrate.quad(f, 0.0, W, epsabs=1e-14, epsrel=1e-13, limit=400)[0]
+
+    hi = 10.0 if a0 > FAST * G else V_S * (-math.log((FAST * G - a0) / ((FAST - SLOW) * G))) ** (1 / delta)
+    W = optimize.brentq(lambda W: quad(lambda w: 1.0 / rate(w), W) - T, 1e-12, hi * (1 - 1e-12),
+                        xtol=1e-16)
+    return W, quad(lambda w: w / rate(w), W)
+
+
+# Measured (engine): W and x within 1.8e-4 at delta = 0.5 (the law's slope is infinite at
+# rest: as for the Stribeck decay, tests/test_physics_references.py), 5e-8 at delta = 1 and 2.
+@pytest.mark.parametrize("a0", [1.2, 0.8])  # above mu_d g, and between mu_s g and mu_d g
+@pytest.mark.parametrize("delta, rel", [(0.5, 6e-4), (1.0, 2e-7), (2.0, 2e-7)])
+def test_velocity_strengthening_fm3_slides_as_its_law_integrates(a0, delta, rel):
+    # delta = 0.5: the law rises infinitely steeply from rest, where a slip start located to
+    # round-off can chatter (halt, stick, break away again at once): exactly one transition.
+    W, x = strengthening_slide(a0, delta)
+    res = simulate(rigid_block(1000.0), np.full(round(T / DT) + 1, a0), DT, FM3, mu_d=FAST,
+                   mu_s=SLOW, v_s=V_S, delta=delta, history=[0])
+    assert (res.peaks["transitions"][0], res.peaks["reversals"][0], res.peaks["anomalies"][0]) == (1, 0, 0)
+    assert -res.histories[0]["base_vel"][-1] == pytest.approx(W, rel=rel)
+    assert -res.peaks["base_disp_residual"][0] == pytest.approx(x, rel=rel)
+
+
+@pytest.mark.parametrize("a0", [1.2, 0.8])
+@pytest.mark.parametrize("delta", [0.5, 2.0])
+def test_reference_solver_slides_as_the_strengthening_law_integrates(a0, delta):
+    # DOP853 at rtol 1e-10 against the same quadrature: measured at most 3.4e-12; 1e-11 allowed.
+    W, x = strengthening_slide(a0, delta)
+    empty = np.zeros((0, 0))
+    res = reference_response(empty, empty, empty, 1000.0, np.full(round(T / DT) + 1, a0), DT,
+                             "FM3", FAST, mu_s=SLOW, v_s=V_S, delta=delta, g=G)
+    assert res.transitions == 1 and res.reversals == 0
+    assert -res.state(T)[1] == pytest.approx(W, rel=1e-11)
+    assert -res.base_disp_residual == pytest.approx(x, rel=1e-11)
+
+
+# --- engine against the reference solver -------------------------------------------------------
+
+MODELS = [(FM1, 0.05, 0.05, 1.0), (FM2, 0.05, 0.10, 1.0), (FM3, 0.05, 0.10, 1.0),
+          (FM3, 0.08, 0.04, 1.0)]  # the last: velocity strengthening
+
+
+@pytest.mark.parametrize("building", [rigid_block(1000.0), paper_sdof(0.5), paper_4story()],
+                         ids=["N=0", "N=1", "N=4"])
+@pytest.mark.parametrize("radius", [math.inf, 2.0], ids=["flat", "pendulum"])
+def test_engine_agrees_with_the_reference_solver_on_both_isolators(elcentro10, building, radius):
+    # El Centro x 1.5, first 10 s, 4 segments per step. Measured at most 1.0e-5 over the
+    # peaks (4 storeys, pendulum, FM3), 3.7e-6 on the flat slider; 3e-5 allowed (the issue
+    # asks 1e-4). Transitions equal.
+    rec = elcentro10
+    acc = rec.acc * 1.5
+    c = np.array(MODELS)
+    res = simulate(building, acc, rec.dt, c[:, 0], radius=radius, mu_d=c[:, 1], mu_s=c[:, 2],
+                   delta=c[:, 3], substeps=4)
+    for i, (model, mu_d, mu_s, delta) in enumerate(MODELS):
+        ref = reference_response(building.M_f, building.K_f, building.C_f, building.base_mass,
+                                 acc, rec.dt, NAMES[model], mu_d, mu_s=mu_s, v_s=0.0423,
+                                 delta=delta, g=G, radius=radius)
+        for name in PEAKS if building.n else PEAKS[:1]:
+            assert res.peaks[name][i] == pytest.approx(getattr(ref, name), rel=3e-5), (MODELS[i], name)
+        assert res.peaks["transitions"][i] == ref.transitions, MODELS[i]
+
+
+# --- chattering at a slip start under a rising law with delta < 1 ------------------------------
+
+def test_reference_solver_creeps_from_rest_under_a_rising_law_with_delta_0_3(elcentro):
+    # delta = 0.3: the law is so steep at rest that after a breakaway the base creeps below
+    # round-off for milliseconds. The reference solver's explicit steps dip the speed below
+    # zero there; read as halts they stop the base, which breaks away again at once (more
+    # than 1000 events: RuntimeError) unless the friction past v = 0 is the breakaway force
+    # and a dip of round-off is not a halt. It then agrees with the engine (16 segments per
+    # step; the engine itself flags a few segments of that creep as anomalies, see below):
+    # measured 2.4e-5, 1e-4 allowed.
+    rec = load_record(str(elcentro), duration=3.0)
+    empty = np.zeros((0, 0))
+    ref = reference_response(empty, empty, empty, 1000.0, rec.acc, rec.dt, "FM3", 0.10,
+                             mu_s=0.05, v_s=0.0423, delta=0.3, g=G)
+    assert ref.transitions == 11
+    res = simulate(rigid_block(1000.0), rec.acc, rec.dt, FM3, mu_d=0.10, mu_s=0.05, delta=0.3,
+                   substeps=16)
+    assert res.peaks["base_disp_max"][0] == pytest.approx(ref.base_disp_max, rel=1e-4)
+
+
+@pytest.mark.xfail(strict=True, reason="known limit: after a slow breakaway under a rising law "
+                   "with delta < 1 the engine's collocation Newton cycles across v = 0 while the "
+                   "base creeps, and segments end at the event limit (counted as anomalies)")
+def test_engine_creeps_from_a_slow_breakaway_under_a_rising_law_without_anomalies():
+    acc = 0.5 * 0.01 * np.arange(301)  # ug'' = 0.5 t: breakaway at mu_s g / 0.5 = 0.98 s
+    res = simulate(rigid_block(1000.0), acc, 0.01, FM3, mu_d=0.10, mu_s=0.05, delta=0.5)
+    assert res.peaks["anomalies"][0] == 0
