@@ -72,6 +72,9 @@ class Building:
         isolator = "pendulum" if isolator is None else isolator
         if radius is None:
             radius = self.radius if isolator == "pendulum" else math.inf
+        if isolator == "pendulum" and radius == math.inf:
+            raise InputError(f"isolator = 'pendulum' needs a radius ({self.name} has none)",
+                             source=source)
         check_isolator(isolator, radius, source)
         return replace(self, isolator=isolator, radius=radius)
 

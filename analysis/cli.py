@@ -153,7 +153,12 @@ def _add_case_flags(parser: argparse.ArgumentParser) -> None:
     d = SimulationParams()
     add = parser.add_argument
     add("--building", default=d.building, help="preset (paper-4story[:m_b=470], "
-        "paper-sdof:T=0.5, rigid-block[:m=1000]) or building TOML file (default %(default)s)")
+        "paper-sdof:T=0.5, rigid-block[:m=1000], each with ,R=<radius m> for a friction "
+        "pendulum) or building TOML file (default %(default)s)")
+    add("--isolator", help="flat or pendulum (default: the building's; a pendulum needs "
+        "a radius)")
+    add("--radius", type=float, help="friction pendulum radius (m); alone it makes the "
+        "isolator a pendulum")
     add("--record", help="record file path, or a record name looked up in STICKSLIP_RECORDS "
         "then records/ (required)")
     add("--dt", type=float, help="time step (s) of a record file that states none (one that "
@@ -169,7 +174,7 @@ def _add_case_flags(parser: argparse.ArgumentParser) -> None:
     add("--mu-d", type=float, default=d.mu_d, help="dynamic friction coefficient "
         "(default %(default)s)")
     add("--mu-s", type=float, help="static (breakaway) coefficient, required for FM2 and FM3; "
-        "FM1 uses mu_d")
+        "FM1 uses mu_d; FM3 with mu_s < mu_d: friction rising with speed (Constantinou)")
     add("--v-s", type=float, default=d.v_s, help="Stribeck velocity (m/s), FM3 "
         "(default %(default)s)")
     add("--delta", type=float, default=d.delta, help="Stribeck exponent, FM3 "
@@ -235,7 +240,7 @@ def _what_ran(run: SingleRun) -> str:
              f", whole record PGA {p.scale * r.record_pga / G_STANDARD:.6g} g")
     return (f"{b.name} ({_count_of(b.n, 'storey')}) on {record} (dt {r.dt:g} s, units {r.units} "
             f"assumed, PGA {run.row['pga_g']:.6g} g at scale {p.scale:g}{whole}), "
-            f"{r.duration:g} s, {_model_text(p)}")
+            f"{r.duration:g} s, {b.describe_isolator()}, {_model_text(p)}")
 
 
 def _model_text(p: SimulationParams) -> str:

@@ -12,7 +12,8 @@ and per located event, every history sent in bulk with send_columns:
     hysteresis/velocity, hysteresis/displacement
                         friction / weight against base velocity and displacement (2-D)
     building            base mat and floors as slabs at unit storey height, displaced
-                        (rel. ground) by a magnification shared by every run of the file
+                        (rel. ground) by a magnification shared by every run of the file;
+                        on a friction pendulum the base rides its curved surface
 
 The run's parameters are properties of /runs/<id>. A study adds /study/scatter/<peak>/<model>
 (intensity against peak) and /study/fragility/<limit state>/<model> (fitted curves). Writing
@@ -106,7 +107,8 @@ def _log_run(stream: rr.RecordingStream, run: LoggedRun, scale: float) -> None:
     for against, column in (("velocity", "base_vel"), ("displacement", "base_disp")):
         _log_trail(stream, f"{root}/hysteresis/{against}", h["time"], h[column], mobilised,
                    colour)
-    _log_building(stream, f"{root}/building", h["time"], scale * _displaced(h, n))
+    _log_building(stream, f"{root}/building", h["time"], scale * _displaced(h, n),
+                  run.building.radius, scale)
 
 
 def _series(stream: rr.RecordingStream, root: str, time: np.ndarray):
@@ -161,20 +163,32 @@ def _log_trail(stream: rr.RecordingStream, entity: str, time: np.ndarray, x: np.
 
 
 def _log_building(stream: rr.RecordingStream, entity: str, time: np.ndarray,
-                  displaced: np.ndarray) -> None:
-    """Base mat and floors as slabs at heights 0, 1, .. n, at their (magnified) displacements."""
+                  displaced: np.ndarray, radius: float = math.inf, scale: float = 1.0) -> None:
+    """Base mat and floors as slabs at heights 0, 1, .. n, at their (magnified) displacements;
+    on a friction pendulum the ground is its concave surface of radius R and the building
+    rides up it, by R - sqrt(R^2 - u_b^2), both at the displacements' magnification."""
     rows, slabs = displaced.shape
-    heights = np.broadcast_to(np.arange(slabs, dtype=float), displaced.shape)
+    lift = scale * _surface(displaced[:, 0] / scale, radius)
+    heights = np.arange(slabs, dtype=float)[None, :] + lift[:, None]
     for part in ("ground", "slabs"):
         _upright(stream, f"{entity}/{part}")
-    stream.log(f"{entity}/ground", rr.LineStrips2D([[(-50.0, -2 * SLAB[1]), (50.0, -2 * SLAB[1])]],
-                                                   colors=[(120, 90, 60)]), static=True)
+    x = np.linspace(-50.0, 50.0, 401) if math.isfinite(radius) else np.array([-50.0, 50.0])
+    ground = np.column_stack([x, scale * _surface(x / scale, radius) - 2 * SLAB[1]])
+    stream.log(f"{entity}/ground", rr.LineStrips2D([ground], colors=[(120, 90, 60)]), static=True)
     stream.log(f"{entity}/slabs", rr.Boxes2D.from_fields(
         half_sizes=[SLAB] * slabs, colors=[(160, 160, 160)] + [(90, 140, 200)] * (slabs - 1)),
         static=True)
     centres = np.stack([displaced, heights], axis=-1).reshape(-1, 2)
     stream.send_columns(f"{entity}/slabs", [rr.TimeColumn(TIMELINE, duration=time)],
                         rr.Boxes2D.columns(centers=centres).partition([slabs] * rows))
+
+
+def _surface(u: np.ndarray, radius: float) -> np.ndarray:
+    """Height (m) of a pendulum's surface u (m) from its centre (0 on a flat slider); past
+    the radius, where no surface is, it stays at R."""
+    if not math.isfinite(radius):
+        return np.zeros_like(u)
+    return radius - np.sqrt(np.maximum(radius * radius - u * u, 0.0))
 
 
 def _extent(values) -> float:

@@ -26,7 +26,7 @@ from kernels.batch import Batch, PackedRecords, run_batch
 from kernels.engine import MAX_EVENTS_PER_SEGMENT
 from kernels.friction import MODELS
 
-from .buildings import G, Building, engine_systems, load_building
+from .buildings import ISOLATORS, G, Building, engine_systems, load_building
 from .errors import InputError, read_text
 from .motions.records import G_STANDARD, Record, find_record, read_record, split_channel
 from .reference import reference_response
@@ -51,14 +51,16 @@ class Bound:
 
 # The one rule set of the friction parameters, for `run` (each case) and `study` (the
 # support of each distribution, which samples mu_s as mu_ratio = mu_s / mu_d): sliding
-# friction and the Stribeck velocity and exponent positive, breakaway friction never below
-# sliding friction.
+# friction and the Stribeck velocity and exponent positive; under FM2 breakaway friction
+# never below sliding friction; under FM3 a ratio below 1 is friction rising with speed
+# (Constantinou's law), above 1 the paper's Stribeck decay.
 FRICTION_BOUNDS = {"mu_d": Bound(0.0), "mu_ratio": Bound(1.0, inclusive=True),
                    "v_s": Bound(0.0), "delta": Bound(0.0)}
+RATIO_BOUNDS = {"FM2": FRICTION_BOUNDS["mu_ratio"], "FM3": Bound(0.0)}
 # The friction parameters each model reads; the others are carried along but not checked.
 MODEL_PARAMETERS = {"fixed": (), "FM1": ("mu_d",), "FM2": ("mu_d", "mu_ratio"),
                     "FM3": ("mu_d", "mu_ratio", "v_s", "delta")}
-_TEXT_FIELDS = ("building", "record", "model", "units")
+_TEXT_FIELDS = ("building", "record", "model", "units", "isolator")
 # The largest plausible PGA of a scaled record, g: well beyond any recorded motion (about
 # 4 g), so that it catches a factor or a level in the wrong unit, not a rare motion.
 PGA_LIMIT = 5.0
@@ -86,6 +88,8 @@ class SimulationParams:
     dt: float | None = None         # s, for record files that state none
     units: str | None = None        # for record files that state none
     channel: int | None = None      # channel (or table column) of the record file, from 1
+    isolator: str | None = None     # "flat" or "pendulum"; None: the building's
+    radius: float | None = None     # m, a pendulum's; alone it makes the isolator a pendulum
 
     def validated(self, where: Where = flag) -> SimulationParams:
         """A copy with the model's canonical name and mu_s resolved; InputError on a bad field."""
@@ -108,12 +112,26 @@ class SimulationParams:
         for field in MODEL_PARAMETERS[model]:
             if field == "mu_ratio":  # given as mu_s
                 _require("mu_s", params.mu_s, Bound(0.0), where)
-                if not FRICTION_BOUNDS[field].admits(params.mu_s / params.mu_d):
+                if not RATIO_BOUNDS[model].admits(params.mu_s / params.mu_d):
                     raise InputError(f"mu_s = {params.mu_s!r} must be >= mu_d = "
                                      f"{params.mu_d!r} for {model}", source=where("mu_s"))
             else:
                 _require(field, getattr(params, field), FRICTION_BOUNDS[field], where)
-        return params
+        return params._isolator_checked(where)
+
+    def _isolator_checked(self, where: Where) -> SimulationParams:
+        """The isolator named canonically and checked against the radius (the building's
+        own isolator is checked when it is loaded)."""
+        isolator = None if self.isolator is None else self.isolator.strip().lower()
+        if isolator is not None and isolator not in ISOLATORS:
+            raise InputError(f"isolator = {self.isolator!r} is not known; use "
+                             f"{' or '.join(ISOLATORS)}", source=where("isolator"))
+        if self.radius is not None:
+            _require("radius", self.radius, Bound(0.0), where)
+            if isolator == "flat":
+                raise InputError(f"radius = {self.radius!r} is given with isolator = 'flat'; "
+                                 "a radius is the pendulum's", source=where("radius"))
+        return replace(self, isolator=isolator)
 
 
 def _record_and_channel(record: str, channel, where: Where) -> dict:
@@ -279,7 +297,7 @@ def simulate(cases: list[SimulationParams], *, wheres: list[Where] | None = None
         if progress:
             progress(LaunchReport(index, len(launches), launch.building.name, len(launch.rows),
                                   len(launch.records), seconds))
-    table = pd.concat([pd.DataFrame([_case(p, r) for p, r in zip(cases, records)]),
+    table = pd.concat([pd.DataFrame([_case(p, r, b) for p, r, b in zip(cases, records, buildings)]),
                        pd.concat(peaks).sort_index()], axis=1)
     return Simulated(table, buildings, records, histories)
 
@@ -324,12 +342,14 @@ def run_single(params: SimulationParams, accept_high_pga: bool = False) -> Singl
 def _plan(cases: list[SimulationParams], wheres: list[Where],
           accept_high_pga: bool) -> list[_Launch]:
     """Load each building and record file once and group the cases by building."""
-    launches: dict[str, _Launch] = {}
+    launches: dict[tuple, _Launch] = {}
     files: dict[tuple, Record] = {}
     for row, (p, where) in enumerate(zip(cases, wheres)):
-        if p.building not in launches:
+        building = (p.building, p.isolator, p.radius)
+        if building not in launches:
             with blame(where("building"), "--building"):
-                launches[p.building] = _Launch(load_building(p.building))
+                b = load_building(p.building)
+            launches[building] = _Launch(b.on(p.isolator, p.radius, where("isolator")))
         key = (p.record, p.dt, p.units, p.channel)
         if key not in files:
             with blame(where("record"), "record"):
@@ -339,7 +359,7 @@ def _plan(cases: list[SimulationParams], wheres: list[Where],
         if not accept_high_pga:  # a shake-table signal, accepted with its units given
             require_plausible(p.scale * record.pga / G_STANDARD, f"scale = {p.scale!r}", record,
                               where("scale"))
-        launches[p.building].add(row, key, record)
+        launches[building].add(row, key, record)
     return list(launches.values())
 
 
@@ -385,10 +405,13 @@ def _launch(launch: _Launch, cases: list[SimulationParams], history: tuple[int, 
     return run_batch(systems, packed, batch, g=G, history=wanted)
 
 
-def _case(params: SimulationParams, record: Record) -> dict:
-    """The case as it ran (the record's dt, units and duration resolved) and its scaled PGA."""
+def _case(params: SimulationParams, record: Record, building: Building) -> dict:
+    """The case as it ran (the record's dt, units and duration, the building's isolator and
+    radius resolved; no radius on a flat slider) and its scaled PGA."""
     case = asdict(params)
-    case.update(dt=record.dt, units=record.units, duration=record.duration)
+    case.update(dt=record.dt, units=record.units, duration=record.duration,
+                isolator=building.isolator,
+                radius=building.radius if building.isolator == "pendulum" else None)
     return {**case, "pga_g": params.scale * record.pga / G_STANDARD}
 
 
@@ -435,5 +458,6 @@ def benchmark(model: str, *, n: int, check: int, record: str = BENCH_RECORD,
 
 def _reference_error(p: SimulationParams, b: Building, record: Record, row: pd.Series) -> float:
     ref = reference_response(b.M_f, b.K_f, b.C_f, b.base_mass, record.acc * p.scale, record.dt,
-                             p.model, p.mu_d, mu_s=p.mu_s, v_s=p.v_s, delta=p.delta, g=G)
+                             p.model, p.mu_d, mu_s=p.mu_s, v_s=p.v_s, delta=p.delta, g=G,
+                             radius=b.radius)
     return max(abs(row[q] - getattr(ref, q)) / abs(getattr(ref, q)) for q in CHECKED_PEAKS)

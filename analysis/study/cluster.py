@@ -26,7 +26,7 @@ from pathlib import Path
 
 import distributed
 
-from kernels.batch import Batch, run_batch
+from kernels.batch import Batch, PackedRecords, run_batch
 
 from ..buildings import G
 from ..errors import InputError
@@ -75,8 +75,7 @@ class Chunks:
             self.client = self._stack.enter_context(_client(self.cluster))
             _check_workers(self.client, self.address)
             self.client.register_plugin(TaichiCache(), name="stickslip-taichi-cache")
-            self._shared = self.client.scatter((self.engine.systems, self.engine.packed),
-                                               broadcast=True)
+            self._shared = self.client.scatter(self.engine.packed, broadcast=True)
         except BaseException:
             self._stack.close()
             raise
@@ -95,7 +94,8 @@ class Chunks:
     def frames(self, parts: list, keep=None):
         """Each part of the plan with its peaks, in the order the chunks arrive (keep: for
         the in-process launches; a chunk on the cluster arrives whole or not at all)."""
-        futures = {self.client.submit(chunk_peaks, self._shared, batch_of(rows), pure=False): rows
+        futures = {self.client.submit(chunk_peaks, self._shared,
+                                      *batch_of(self.engine.building, rows), pure=False): rows
                    for rows in parts}
         try:
             for future in distributed.as_completed(futures):
@@ -175,7 +175,7 @@ _taichi: ThreadPoolExecutor | None = None  # this worker process's Taichi thread
 _taichi_lock = threading.Lock()
 
 
-def chunk_peaks(shared: tuple, batch: Batch) -> tuple[dict, float]:
+def chunk_peaks(packed: PackedRecords, systems: list, batch: Batch) -> tuple[dict, float]:
     """A chunk's peaks and the seconds of its launch, on the worker's Taichi thread."""
     global _taichi
     with _taichi_lock:
@@ -183,7 +183,7 @@ def chunk_peaks(shared: tuple, batch: Batch) -> tuple[dict, float]:
             threads = distributed.get_worker().state.nthreads
             _taichi = ThreadPoolExecutor(1, thread_name_prefix="taichi")
             _taichi.submit(_init_taichi, threads).result()
-    return _taichi.submit(_launch, shared, batch).result()
+    return _taichi.submit(_launch, packed, systems, batch).result()
 
 
 class TaichiCache(distributed.WorkerPlugin):
@@ -203,8 +203,7 @@ def _init_taichi(threads: int) -> None:
         ensure_taichi(threads=threads)
 
 
-def _launch(shared: tuple, batch: Batch) -> tuple[dict, float]:
-    systems, packed = shared
+def _launch(packed: PackedRecords, systems: list, batch: Batch) -> tuple[dict, float]:
     start = time.perf_counter()
     peaks = run_batch(systems, packed, batch, g=G).peaks
     return peaks, time.perf_counter() - start

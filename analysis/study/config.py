@@ -17,14 +17,15 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..buildings import Building, load_building
+from ..buildings import ISOLATORS, Building, load_building
 from ..errors import InputError, read_text
 from ..motions import intensity as im
 from ..motions.formats import UNIT_SPELLINGS, UNITS_HELP
 from ..motions.records import G_STANDARD, Record, find_record, read_record, split_channel
 from ..motions.stochastic import RezaeianDK, generate
 from ..motions.suites import fema_p695
-from ..runs import FRICTION_BOUNDS, MODEL_PARAMETERS, PGA_LIMIT, blame, require_plausible
+from ..runs import (FRICTION_BOUNDS, MODEL_PARAMETERS, PGA_LIMIT, RATIO_BOUNDS, blame,
+                    require_plausible)
 from .sampling import Distribution, sample
 from .toml_table import Table, load_toml, non_negative, one_of, positive
 
@@ -119,6 +120,8 @@ class Study:
     friction: Friction
     limit_states: tuple[LimitState, ...]
     text: str = field(default="", compare=False, repr=False)  # the file as it was read
+    radius: Distribution | None = None     # m: a friction pendulum's, sampled with the
+    #                                        friction parameters; None: a flat slider
 
     @property
     def fingerprint(self) -> str:
@@ -147,8 +150,9 @@ def parse_study(text: str, path: Path) -> Study:
     top = Table(load_toml(text, path), str(path), TOP_KEYS)
     name = top.get("name", str, path.stem)
     here = path.parent
-    building, height = _building(top.table("building", ("preset", "T", "file", "storey_height")),
-                                 here)
+    building, height, radius = _building(
+        top.table("building", ("preset", "T", "file", "storey_height", "isolator", "radius")),
+        here)
     records = _records(top.table("records", ("suites", "normalized", "files", "dt", "units",
                                              "stochastic", "duration")))
     intensity = _intensity(top.table("intensity", ("measure", "levels", "period")))
@@ -156,7 +160,8 @@ def parse_study(text: str, path: Path) -> Study:
                                                 *PARAMETERS)))
     states = top.get("limit_state", list, [])
     top.done()
-    study = Study(name, str(path), building, height, records, intensity, friction, (), text)
+    study = Study(name, str(path), building, height, records, intensity, friction, (), text,
+                  radius)
     limit_states = []
     for i, s in enumerate(states, 1):
         ls = _limit_state(Table(s, f"{path}: [[limit_state]] {i}", ("name", "quantity",
@@ -219,12 +224,31 @@ def _bytes(n: float) -> str:
     return f"{n / 1e3:.3g} kB"
 
 
-def _building(t: Table, here: Path) -> tuple[str, float | None]:
+def _building(t: Table, here: Path) -> tuple[str, float | None, Distribution | None]:
     preset = t.get("preset", str, None)
     file = t.get("file", str, None)
     period = t.get("T", float, None, positive)
     height = t.get("storey_height", float, None, positive)
+    # a radius alone means a pendulum, as R= in a preset does
+    isolator = t.get("isolator", str, "pendulum" if "radius" in t.data else "flat",
+                     one_of(*ISOLATORS))
+    raw_radius = t.get("radius", object, None)
     t.done()
+    radius = None
+    if isolator == "pendulum":
+        if raw_radius is None:
+            raise InputError("isolator = 'pendulum' needs radius (m): a number, or a "
+                             "distribution sampled with the friction parameters",
+                             source=t.source)
+        radius = Distribution.from_table(raw_radius, t.child("radius"))
+        low, high = radius.support()
+        if not (low > 0 or (radius.kind != "fixed" and low == 0)) or not math.isfinite(high):
+            raise InputError(f"{radius} takes values from {low:g} to {high:g}, and radius must "
+                             "be finite and > 0 (m); truncate it with lower and upper",
+                             source=t.child("radius"))
+    elif raw_radius is not None:
+        raise InputError(f"radius = {raw_radius!r} is given with isolator = 'flat'; a radius "
+                         "is the pendulum's", source=t.source)
     if (preset is None) == (file is None):
         raise InputError("give either preset (paper-4story, paper-sdof with T) or file "
                          "(a building TOML)", source=t.source)
@@ -246,7 +270,7 @@ def _building(t: Table, here: Path) -> tuple[str, float | None]:
     except InputError as exc:
         raise InputError(f"{'file' if file else 'preset'} = {(file or preset)!r}: "
                          f"{str(exc).split(': ', 1)[-1]}", source=t.source) from None
-    return spec, height
+    return spec, height, radius
 
 
 def _records(t: Table) -> RecordSet:
@@ -360,11 +384,14 @@ def _require_physical(key: str, dist: Distribution, models: tuple[str, ...], t: 
     distribution may end at a bound that excludes its value (a lognormal mu_d, or lower = 0):
     it draws the end of its support with probability 0 (u = 0 exactly, 1 in 2^53)."""
     bound = FRICTION_BOUNDS[key]
+    if key == "mu_ratio" and "FM2" not in models:  # FM3 alone may rise with speed (mu_s < mu_d)
+        bound = RATIO_BOUNDS["FM3"]
     low, _ = dist.support()
     if bound.admits(low) or (dist.kind != "fixed" and low == bound.least):
         return
     readers = ", ".join(m for m in models if key in MODEL_PARAMETERS[m])
-    why = f" (mu_s >= mu_d, for {readers})" if key == "mu_ratio" else f" (for {readers})"
+    why = (f" (mu_s >= mu_d, for {readers})" if key == "mu_ratio" and "FM2" in models
+           else f" (for {readers})")
     if dist.kind == "fixed":
         raise InputError(f"{key} = {low!r} must be {bound}{why}", source=t.source)
     raise InputError(f"{dist} takes values down to {low:g}, and {key} must be {bound}{why}; "
@@ -437,7 +464,9 @@ def plan(study: Study, records: list[Record]) -> pd.DataFrame:
     levels = study.intensity.levels
     n_r, n_l, n_s, n_m = len(records), len(levels), f.samples, len(f.models)
     _require_plan_fits(study, n_r, f"{study.source} [records]")
-    draws = sample(f.distributions, n_r * n_l * n_s, f.sampling, f.seed)
+    # a pendulum's radius is drawn with the friction parameters, in the same hypercube
+    sampled = f.distributions | ({"radius": study.radius} if study.radius else {})
+    draws = sample(sampled, n_r * n_l * n_s, f.sampling, f.seed)
     scale = np.array([[im.scale_factor(study.intensity.measure, r, level, study.intensity.period)
                        for level in levels] for r in records])
     _require_plausible_scaling(study, records, scale)
@@ -451,6 +480,9 @@ def plan(study: Study, records: list[Record]) -> pd.DataFrame:
         table[key] = draws[key].to_numpy()[draw]
     table["mu_s"] = np.where(table["model"] == BASELINE, table["mu_d"],
                              table["mu_d"] * table["mu_ratio"])
+    if study.radius:
+        table["radius"] = draws["radius"].to_numpy()[draw]
+        return table[[*PLAN_COLUMNS, "radius"]]
     return table[list(PLAN_COLUMNS)]
 
 
@@ -469,8 +501,14 @@ def describe(study: Study) -> dict:
     d = asdict(study)
     del d["text"]  # the manifest keeps it apart, as the config to parse again
     d["friction"]["distributions"] = {k: str(v) for k, v in study.friction.distributions.items()}
+    d["radius"] = None if study.radius is None else str(study.radius)
     return json.loads(json.dumps(d, default=str))
 
 
 def building_of(study: Study) -> Building:
-    return load_building(study.building)
+    """The study's building; on a pendulum whose radius is sampled, at its median (each
+    simulation runs on its own radius: the plan's radius column)."""
+    b = load_building(study.building)
+    if study.radius is None:
+        return b
+    return b.on("pendulum", float(study.radius.median()), f"{study.source} [building]")

@@ -131,6 +131,9 @@ def _title_page(study: Study, manifest: dict, results: pd.DataFrame):
     lines = [f"study         {study.name}  ({study.source})",
              f"building      {study.building}"
              + (f", storey height {study.storey_height:g} m" if study.storey_height else ""),
+             "isolator      " + ("flat slider" if study.radius is None else
+                                 f"friction pendulum, radius (m) {study.radius}, sampled "
+                                 "with the friction parameters"),
              f"records       {len(records)}: " + "; ".join(sources),
              f"              {'whole records' if rs.duration is None else f'first {rs.duration:g} s'}",
              f"intensity     {_im_label(study)} at {', '.join(f'{x:g}' for x in i.levels)}",

@@ -20,7 +20,7 @@ import re
 import socket
 import time
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Callable
 
@@ -30,7 +30,7 @@ import pandas as pd
 from kernels.batch import Batch, PackedRecords, run_batch
 from kernels.friction import MODELS
 
-from ..buildings import G, engine_systems
+from ..buildings import G, Building, engine_systems
 from ..errors import InputError
 from ..files import remove_stale, write_atomically
 from ..motions.records import G_STANDARD
@@ -138,7 +138,7 @@ class _Launches:
     """A run's engine launches: what they share, their time, and the size of the next one."""
 
     def __init__(self, study: Study, records: list):
-        self.study, self.systems, self.packed = study, *_engine_inputs(study, records)
+        self.study, self.building, self.packed = study, *_engine_inputs(study, records)
         self.pga = np.array([r.pga for r in records])
         self.size, self.seconds = FIRST_LAUNCH, 0.0
 
@@ -162,7 +162,7 @@ class _Launches:
             while at < len(rows):
                 part = rows.iloc[at:at + self.size]
                 launched = time.perf_counter()
-                frames.append(_simulate(self.systems, self.packed, self.pga, part, self.study))
+                frames.append(_simulate(self.building, self.packed, self.pga, part, self.study))
                 took = time.perf_counter() - launched
                 self.seconds += took
                 at += len(part)
@@ -191,24 +191,33 @@ def _count_on_disk(chunks: Path) -> int:
 
 
 def _engine_inputs(study: Study, records: list) -> tuple:
-    """The building's phase systems and the packed records: what every launch shares (every
-    record has two samples at least: the reader and load_records' duration check see to it)."""
-    return (engine_systems(building_of(study)),
-            PackedRecords.pack([(r.acc, r.dt) for r in records]))
+    """The building and the packed records: what every launch shares (every record has two
+    samples at least: the reader and load_records' duration check see to it)."""
+    engine_systems(building_of(study))  # an overdamped building refused before any launch
+    return building_of(study), PackedRecords.pack([(r.acc, r.dt) for r in records])
 
 
-def batch_of(rows: pd.DataFrame) -> Batch:
-    """The engine's inputs of the plan rows."""
+def batch_of(building: Building, rows: pd.DataFrame) -> tuple[list, Batch]:
+    """The engine's inputs of the plan rows: the phase systems of the buildings they run on
+    (one per radius where a pendulum study samples it) and the batch, each row an index
+    into them."""
     col = lambda c: rows[c].to_numpy()  # noqa: E731
-    return Batch(model=np.array([MODELS[m] for m in col("model")], dtype=np.int32),
-                 mu_d=col("mu_d"), mu_s=col("mu_s"), v_s=col("v_s"), delta=col("delta"),
-                 record=col("record").astype(np.int32), scale=col("scale"))
+    if "radius" in rows:
+        radii, index = np.unique(col("radius"), return_inverse=True)
+        systems = [engine_systems(replace(building, radius=float(R))) for R in radii]
+    else:
+        systems, index = [engine_systems(building)], np.zeros(len(rows), dtype=np.int32)
+    return systems, Batch(model=np.array([MODELS[m] for m in col("model")], dtype=np.int32),
+                          mu_d=col("mu_d"), mu_s=col("mu_s"), v_s=col("v_s"),
+                          delta=col("delta"), record=col("record").astype(np.int32),
+                          scale=col("scale"), building=index.astype(np.int32))
 
 
-def _simulate(systems, packed: PackedRecords, pga: np.ndarray, rows: pd.DataFrame,
+def _simulate(building: Building, packed: PackedRecords, pga: np.ndarray, rows: pd.DataFrame,
               study: Study) -> pd.DataFrame:
     """One launch: the plan rows with their peaks."""
-    return _frame(rows, run_batch(systems, packed, batch_of(rows), g=G).peaks, pga, study)
+    systems, batch = batch_of(building, rows)
+    return _frame(rows, run_batch(systems, packed, batch, g=G).peaks, pga, study)
 
 
 def _frame(rows: pd.DataFrame, peaks: dict, pga: np.ndarray, study: Study) -> pd.DataFrame:
@@ -416,7 +425,7 @@ def histories(study: Study, results: pd.DataFrame, sims: list[int]) -> dict[int,
     if bad:
         raise InputError(f"sim {bad[0]} is not in this study (0-{len(results) - 1})",
                          source="--rerun-runs")
-    systems, packed = _engine_inputs(study, load_records(study))
-    done = run_batch(systems, packed, batch_of(results.iloc[sims]), g=G,
-                     history=range(len(sims)))
+    building, packed = _engine_inputs(study, load_records(study))
+    systems, batch = batch_of(building, results.iloc[sims])
+    done = run_batch(systems, packed, batch, g=G, history=range(len(sims)))
     return {sim: done.histories[j] for j, sim in enumerate(sims)}
