@@ -205,7 +205,7 @@ BAD_FLAGS = {
     "paper-sdof without T": (["--building", "paper-sdof"],  # was "unknown building"
                              ["--building", "'paper-sdof' needs T", "paper-sdof:T=<period s>"]),
     "preset parameter of another": (["--building", "paper-4story:T=0.5"],
-                                    ["paper-4story takes m_b only, not 'T'"]),
+                                    ["paper-4story takes m_b and R only, not 'T'"]),
 }
 
 

@@ -130,9 +130,11 @@ def test_physical_or_unread_parameters_are_accepted(tmp_path, elcentro, new):
     ("mu_d", 0.0), ("mu_d", 1e-9), ("mu_ratio", 1.0), ("mu_ratio", 1 - 1e-9),
     ("v_s", 0.0), ("v_s", 1e-9), ("delta", 0.0), ("delta", 1e-9)])
 def test_run_and_study_draw_one_line(tmp_path, elcentro, key, value):
-    """The same value is accepted by both or refused by both: one rule set."""
+    """The same value is accepted by both or refused by both: one rule set (mu_s >= mu_d is
+    FM2's rule; FM3 alone takes mu_s < mu_d, friction rising with speed)."""
     mu_d = value if key == "mu_d" else 0.05
-    params = SimulationParams(record=str(elcentro), model="FM3", mu_d=mu_d,
+    params = SimulationParams(record=str(elcentro), model="FM2" if key == "mu_ratio" else "FM3",
+                              mu_d=mu_d,
                               mu_s=mu_d * (value if key == "mu_ratio" else 2.0),
                               **{k: value for k in ("v_s", "delta") if k == key})
     text = _changed("mu_d = 0.05", f"mu_d = 0.05\n{key} = {value!r}" if key != "mu_d"
