@@ -75,12 +75,9 @@ def stribeck_ramp(nm: ti.template(), pend: ti.template(), cv_c, beta_c, betag_c,
             if halting == 1:
                 F_mid = d * F_s  # past the halt: the law's limit at v -> 0
             break
-        # a rising law read at |v| past v = 0 would push the base on the wrong way (and with
-        # delta < 1, infinitely steeply: a slip start chatters); there friction is the
-        # breakaway force, the law's value at rest, and Newton goes on (R is monotone in F)
+        # under a rising law an iterate past v = 0 is Newton's overshoot from the steep law
+        # near rest, not yet a halt: Newton goes on (the law read at |v| there)
         law_mid, k_mid = stribeck_force(d, v_mid, F_d, F_s, vs, dl)
-        if d * v_mid <= 0.0:
-            law_mid, k_mid = d * F_s, 0.0
         R_mid = F_mid - law_mid
         J11 = 1.0 - k_mid * jm_m
         if halting == 1:
@@ -89,8 +86,6 @@ def stribeck_ramp(nm: ti.template(), pend: ti.template(), cv_c, beta_c, betag_c,
                 break
         else:
             law_end, k_end = stribeck_force(d, v_end, F_d, F_s, vs, dl)
-            if d * v_end <= 0.0:
-                law_end, k_end = d * F_s, 0.0
             R_end = F_end - law_end
             J12, J21, J22 = -k_mid * jm_e, -k_end * je_m, 1.0 - k_end * je_e
             det = J11 * J22 - J12 * J21

@@ -246,10 +246,32 @@ def test_reference_solver_creeps_from_rest_under_a_rising_law_with_delta_0_3(elc
     assert res.peaks["base_disp_max"][0] == pytest.approx(ref.base_disp_max, rel=1e-4)
 
 
+RAMP = 0.5 * 0.01 * np.arange(301)  # ug'' = 0.5 t: breakaway at mu_s g / 0.5 = 0.98 s
+
+
+@pytest.mark.parametrize("building, rel", [(rigid_block(1000.0), 1e-10), (paper_sdof(0.5), 1.5e-3)],
+                         ids=["N=0", "N=1"])
+@pytest.mark.parametrize("radius", [math.inf, 2.0], ids=["flat", "pendulum"])
+def test_engine_creeps_from_a_slow_breakaway_under_a_rising_law(building, rel, radius):
+    # delta = 0.5 after a slow breakaway: the base creeps where the steep law meets the
+    # holding force. Newton's iterates cross v = 0 there; read as halts they stopped the base
+    # again and again (32 events a segment: anomalies). One slip, as the reference solver
+    # has it: measured 1.2e-11 (block), 4.4e-4 (one storey, pendulum) on the base's peak and
+    # residual.
+    res = simulate(building, RAMP, 0.01, FM3, radius=radius, mu_d=0.10, mu_s=0.05, delta=0.5)
+    assert (res.peaks["transitions"][0], res.peaks["anomalies"][0]) == (1, 0)
+    ref = reference_response(building.M_f, building.K_f, building.C_f, building.base_mass, RAMP,
+                             0.01, "FM3", 0.10, mu_s=0.05, v_s=0.0423, delta=0.5, g=G,
+                             radius=radius)
+    assert ref.transitions == 1
+    for q in ("base_disp_max", "base_disp_residual"):
+        assert res.peaks[q][0] == pytest.approx(getattr(ref, q), rel=rel), q
+
+
 @pytest.mark.xfail(strict=True, reason="known limit: after a slow breakaway under a rising law "
-                   "with delta < 1 the engine's collocation Newton cycles across v = 0 while the "
-                   "base creeps, and segments end at the event limit (counted as anomalies)")
-def test_engine_creeps_from_a_slow_breakaway_under_a_rising_law_without_anomalies():
-    acc = 0.5 * 0.01 * np.arange(301)  # ug'' = 0.5 t: breakaway at mu_s g / 0.5 = 0.98 s
-    res = simulate(rigid_block(1000.0), acc, 0.01, FM3, mu_d=0.10, mu_s=0.05, delta=0.5)
+                   "with delta = 0.3 the base creeps far below round-off speed; the engine's "
+                   "collocation cannot follow it and segments end at the event limit "
+                   "(counted as anomalies), and the reference solver stops loudly")
+def test_engine_creeps_under_a_rising_law_with_delta_0_3_without_anomalies():
+    res = simulate(rigid_block(1000.0), RAMP, 0.01, FM3, mu_d=0.10, mu_s=0.05, delta=0.3)
     assert res.peaks["anomalies"][0] == 0
