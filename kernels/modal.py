@@ -115,14 +115,19 @@ def phase_systems(M_f: np.ndarray, K_f: np.ndarray, C_f: np.ndarray, m_b: float,
     A, b, Mr = _floor_phases(M_f, K_f, C_f, m_t)
     modal = [_complex_modes(Ap, bp, name) for name, Ap, bp in zip(("stick", "slip"), A, b)]
     floor = np.stack([np.diag(M_f), np.ones(n) @ K_f, np.ones(n) @ C_f])
+    return _packed(n, m_b, m_t, A, b, modal, [Mr @ m[1][n:] for m in modal], floor, K_f, C_f)
+
+
+def _packed(n, m_b, m_t, A, b, modal, cv, floor, K, C, **pendulum) -> PhaseSystems:
+    """PhaseSystems of both phases' complex modes (lam, V, W, beta) and cv, as (re, im)."""
     return PhaseSystems(
         n=n, m_b=float(m_b), m_t=m_t, A=np.array(A), b=np.array(b),
         lam=np.array([_pack(m[0]) for m in modal]),
         V=np.array([_pack(m[1]) for m in modal]),
         W=np.array([_pack(m[2]) for m in modal]),
         beta=np.array([_pack(m[3]) for m in modal]),
-        cv=np.array([_pack(Mr @ m[1][n:]) for m in modal]),
-        floor=floor, K=np.asarray(K_f, float), C=np.asarray(C_f, float))
+        cv=_pack(np.array(cv)), floor=floor, K=np.asarray(K, float), C=np.asarray(C, float),
+        **pendulum)
 
 
 def _rigid_block(m_b: float) -> PhaseSystems:
@@ -180,11 +185,5 @@ def _pendulum(M_f, K_f, C_f, m_b: float, k_p: float) -> PhaseSystems:
     modal = [stick, _embed(slip, z_rows, nm)]
     cv = np.zeros((2, nm), complex)
     cv[SLIP] = modal[SLIP][1][2 * nm - 1]  # vb = 2 Re(V_vb . y)
-    return PhaseSystems(
-        n=n, m_b=float(m_b), m_t=m_t, A=np.array(A), b=np.array(b),
-        lam=np.array([_pack(m[0]) for m in modal]),
-        V=np.array([_pack(m[1]) for m in modal]),
-        W=np.array([_pack(m[2]) for m in modal]),
-        beta=np.array([_pack(m[3]) for m in modal]),
-        cv=_pack(cv), floor=floor, K=np.asarray(K, float), C=np.asarray(C, float),
-        k_p=float(k_p), beta_g=np.stack([np.zeros((nm, 2)), _pack(beta_g)]))
+    return _packed(n, m_b, m_t, A, b, modal, cv, floor, K, C, k_p=float(k_p),
+                   beta_g=np.stack([np.zeros((nm, 2)), _pack(beta_g)]))

@@ -8,27 +8,11 @@ import pandas as pd
 import pytest
 
 from analysis.buildings import G, load_building, paper_4story
-from analysis.cli import main
 from analysis.errors import InputError
 from analysis.rerun_log import LoggedRun, read_recording, write_recording
 from analysis.runs import SimulationParams, run_single
 from analysis.study.config import building_of, load_records, parse_study, plan
-
-
-def cli(argv):
-    try:
-        return main([str(a) for a in argv])
-    except SystemExit as exc:
-        return exc.code
-
-
-@pytest.fixture
-def record(tmp_path):
-    """A short synthetic record in g (1 s)."""
-    path = tmp_path / "pulse.csv"
-    path.write_text("time,acc (g)\n" + "".join(f"{0.01 * i:.2f},{0.2 * math.sin(6 * i / 100)}\n"
-                                              for i in range(101)))
-    return path
+from test_cli import cli, record  # noqa: F401 (record: a fixture)
 
 
 @pytest.mark.parametrize("spec, radius", [("paper-4story:R=2.0", 2.0),
