@@ -150,3 +150,19 @@ def test_rerun_building_rides_the_pendulum_surface(tmp_path):
     np.testing.assert_allclose(centres[:, :, 1] - np.arange(5), np.repeat(lift[:, None], 5, 1),
                                atol=1e-6)  # the recording stores f32
     assert lift[2] > 0.04
+
+
+def test_a_sampled_radius_is_a_sensitivity_parameter():
+    # Spearman's rho of the peaks with the radius, as with the friction parameters: a
+    # synthetic table where the base displacement grows with R and the drift falls with it
+    from analysis.study.aggregate import sensitivity
+    study = parse_study(STUDY.format(building='radius = { dist = "uniform", low = 1.0, high = 3.0 }',
+                                     ratio="2.0"), __import__("pathlib").Path("p.toml"))
+    R = np.linspace(1.0, 3.0, 20)
+    table = pd.DataFrame({"model": "FM1", "level": 0.2, "radius": R, "mu_d": 0.05,
+                          "mu_ratio": 2.0, "v_s": 0.0423, "delta": 1.0,
+                          **{q: np.zeros(20) for q in study.quantities}})
+    table["base_disp_max"], table["drift_max"] = R ** 2, 1.0 / R
+    rho = sensitivity(table, study).set_index(["quantity", "parameter"])["rho"]
+    assert rho["base_disp_max", "radius"] == pytest.approx(1.0)
+    assert rho["drift_max", "radius"] == pytest.approx(-1.0)

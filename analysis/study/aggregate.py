@@ -87,8 +87,10 @@ def exceedances(results: pd.DataFrame, study: Study) -> pd.DataFrame:
 
 
 def sensitivity(results: pd.DataFrame, study: Study) -> pd.DataFrame:
-    """Spearman's rho of each peak with each sampled (not fixed) friction parameter."""
-    sampled = [k for k, d in study.friction.distributions.items() if d.kind != "fixed"]
+    """Spearman's rho of each peak with each sampled (not fixed) friction parameter, and
+    with a pendulum's sampled radius."""
+    drawn = study.friction.distributions | ({"radius": study.radius} if study.radius else {})
+    sampled = [k for k, d in drawn.items() if d.kind != "fixed"]
     rows = []
     for (model, level), group in results.groupby(["model", "level"]):
         ranks = group[sampled + list(study.quantities)].rank()
