@@ -73,8 +73,9 @@ def study_file(tmp_path_factory, elcentro) -> Path:
 @pytest.fixture(scope="module")
 def reference(study_file, tmp_path_factory) -> pd.DataFrame:
     """The study run in this process."""
-    return run_study(load_study(study_file), tmp_path_factory.mktemp("ref") / "out",
-                     chunk_size=7).results
+    out = tmp_path_factory.mktemp("ref") / "out"
+    run_study(load_study(study_file), out, chunk_size=7)
+    return _results(out)
 
 
 def _env(package_root: Path) -> dict:
@@ -224,7 +225,7 @@ def test_a_worker_killed_mid_study_costs_only_its_chunk(tmp_path, study_file, re
             run = run_study(load_study(study_file), tmp_path / "out", chunk_size=2,
                             progress=kill_on_first_chunk, cluster=Cluster(scheduler=address))
         assert held[0] >= 1, "the killed worker held no chunk: nothing was tested"
-        assert run.computed == SIMS and run.results.equals(reference)
+        assert run.computed == SIMS and _results(tmp_path / "out").equals(reference)
         assert victim.wait(timeout=10) == -signal.SIGKILL
     finally:
         _stop([victim])

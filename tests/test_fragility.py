@@ -8,7 +8,8 @@ import pytest
 from scipy import stats
 
 from analysis.errors import InputError
-from analysis.study.fragility import bca_interval, curve, exceedance, fit_lognormal, fit_table, stripe_counts
+from analysis.study.fragility import (bca_interval, cell_counts, curve, exceedance, fit_lognormal,
+                                      fit_table, stripe_counts)
 
 THETA, BETA = 0.6, 0.4  # g
 LEVELS = THETA * np.exp(BETA * np.linspace(-2, 2, 10))  # stripes from p = 0.02 to 0.98
@@ -188,10 +189,10 @@ def test_every_curve_is_bootstrapped_on_the_same_record_resamples():
 
 
 def test_stripe_counts_and_their_wilson_band():
-    table = pd.DataFrame({"model": ["FM1"] * 13, "ls": "drift",
+    table = pd.DataFrame({"model": ["FM1"] * 13, "ls": "drift", "record": 0,
                           "pga": [0.2] * 10 + [0.4] * 3,
                           "p": [0.0] * 10 + [1.0, 0.5, np.nan]})
-    stripes = stripe_counts(table, "pga", "p", ["model", "ls"])
+    stripes = stripe_counts(cell_counts(table, "pga", "p", ["model", "ls"]), "pga", ["model", "ls"])
     assert list(stripes.columns) == ["model", "ls", "pga", "n", "exceedances", "fraction",
                                      "fraction_lo", "fraction_hi"]
     assert stripes["n"].tolist() == [10, 2]  # the unknown exceedance is not counted

@@ -76,7 +76,8 @@ def test_fixed_parameters_reproduce_stickslip_run(tmp_path, elcentro):
     """With nothing random, each study row is the `stickslip run` of its parameters, bit for
     bit: the study adds bookkeeping, not physics."""
     study = load_study(_write(tmp_path, FIXED, record=elcentro))
-    results = run_study(study, tmp_path / "out").results
+    run_study(study, tmp_path / "out")
+    results = pd.read_parquet(tmp_path / "out" / "results.parquet")
     assert len(results) == 2 * 3
     cases = [SimulationParams(building="paper-4story", record=str(elcentro), scale=r.scale,
                               duration=8.0, model=r.model, mu_d=0.05,
@@ -129,7 +130,7 @@ def test_results_do_not_depend_on_chunks_or_resume(tmp_path, random_study):
     assert len(chunks) == 2 and not (tmp_path / "c" / "results.parquet").exists()
     chunks[1].write_bytes(chunks[1].read_bytes()[:100])  # a torn file: recomputed
     resumed = run_study(study, tmp_path / "c", chunk_size=13, resume=True)
-    assert resumed.resumed == 10 and resumed.computed == len(resumed.results) - 10
+    assert resumed.resumed == 10 and resumed.computed == resumed.simulations - 10
     a = pd.read_parquet(tmp_path / "a" / "results.parquet")
     for other in ("b", "c"):
         pd.testing.assert_frame_equal(a, pd.read_parquet(tmp_path / other / "results.parquet"))

@@ -166,13 +166,14 @@ def test_residual_limit_state_compares_the_magnitude(tmp_path, elcentro):
         """)
     study = load_study(_write(tmp_path, text, record=elcentro))
     demand = [-0.0116, 0.0116, -0.005, 0.0]
-    results = pd.DataFrame({"model": "FM1", "record": 0, "level": 0.2,
-                            "base_disp_residual": demand})
-    ex = aggregate.exceedances(results, study)
-    np.testing.assert_array_equal(ex.loc[ex["limit_state"] == "fixed", "exceed"], [1, 1, 0, 0])
+    results = pd.DataFrame({"model": "FM1", "record": range(4), "level": 0.2,
+                            "base_disp_residual": demand})  # a record each: a count each
+    ex = aggregate.exceedance_counts(results, study)
+    assert (ex["n"] == 1).all()
+    np.testing.assert_array_equal(ex.loc[ex["limit_state"] == "fixed", "z"], [1, 1, 0, 0])
     phi = [0.5 * (1 + math.erf(math.log(abs(d) / 0.01) / 0.3 / math.sqrt(2))) if d else 0.0
            for d in demand]
-    np.testing.assert_allclose(ex.loc[ex["limit_state"] == "lognormal", "exceed"], phi,
+    np.testing.assert_allclose(ex.loc[ex["limit_state"] == "lognormal", "z"], phi,
                                rtol=1e-12)  # ndtr against erf: agree to round-off
 
 

@@ -4,8 +4,14 @@ summary      per model and level: the distribution of each peak
 ratios       per level and model: the paired ratios to FM1 (same record, level, friction sample)
 fragility    per model and limit state: lognormal fragility by maximum likelihood (Baker 2015)
 sensitivity  per model and level: Spearman rank correlation of each peak with each parameter
+
+`results` is a DataFrame or a finished run's run.Results: each aggregate takes the columns it
+uses (results[[...]]), a quantity at a time where it can, so that the memory it needs grows
+with a few columns of the study, not with every column of it.
 """
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
@@ -13,6 +19,7 @@ import pandas as pd
 from . import fragility as fr
 from .config import BASELINE, Study
 
+MODEL = ["model"]  # what a summary row, a ratio, a fragility curve is of (more keys: add them)
 PAIR = ["record", "level", "sample"]  # what one friction sample of one record at one level is
 PERCENTILES = (16, 50, 84)
 
@@ -30,36 +37,81 @@ def distribution(values: pd.Series) -> pd.Series:
     return pd.Series(stats)
 
 
-def _long(results: pd.DataFrame, keys: list[str], quantities) -> pd.DataFrame:
-    return results.melt(id_vars=keys, value_vars=list(quantities), var_name="quantity")
+def _table(per_quantity: dict[str, pd.Series], keys: list[str]) -> pd.DataFrame:
+    """Statistics of each quantity (a Series indexed by keys and the statistic's name) as one
+    table: the keys, the quantity, one column per statistic; rows sorted by keys, quantity."""
+    stats = pd.concat(per_quantity, names=["quantity"])
+    columns = list(pd.unique(stats.index.get_level_values(-1)))  # as the statistics come
+    stats = stats.reorder_levels([*range(1, len(keys) + 1), 0, len(keys) + 1])
+    return stats.sort_index(level=list(range(len(keys) + 1)), sort_remaining=False) \
+        .unstack()[columns].reset_index()
 
 
-def summary(results: pd.DataFrame, quantities) -> pd.DataFrame:
-    long = _long(results, ["model", "level"], quantities)
-    out = long.groupby(["model", "level", "quantity"], sort=True)["value"].apply(distribution)
-    return out.unstack().reset_index()
+def summary(results, quantities) -> pd.DataFrame:
+    keys = [*MODEL, "level"]
+    return _table({q: results[[*keys, q]].groupby(keys)[q].apply(distribution)
+                   for q in quantities}, keys)
 
 
-def paired_ratios(results: pd.DataFrame, quantities) -> pd.DataFrame:
+def paired_ratios(results, quantities) -> pd.DataFrame:
     """One row per (record, level, sample) and model other than FM1: peak / FM1's peak.
     Where FM1's peak is 0 (the base never slid) the ratio is undefined (NaN)."""
-    wide = results.set_index(PAIR + ["model"])[list(quantities)].unstack("model")
-    base = wide.xs(BASELINE, axis=1, level="model").replace(0.0, np.nan)
-    frames = []
-    for model in results["model"].unique():
-        if model == BASELINE:
-            continue
-        ratio = wide.xs(model, axis=1, level="model") / base
-        frames.append(ratio.assign(model=model).reset_index())
-    return pd.concat(frames, ignore_index=True)
+    pairs = _Pairs.of(results)
+    ratios = {q: pairs.ratios(results[[q]][q].to_numpy()) for q in quantities}
+    return pd.concat([pairs.keys.assign(**{q: ratios[q][m] for q in quantities}, model=m)
+                      for m in pairs.models], ignore_index=True)
 
 
-def ratios(results: pd.DataFrame, quantities) -> pd.DataFrame:
-    """Statistics of the paired ratios per level and model: the study's Tables 2-4."""
-    pairs = paired_ratios(results, quantities)
-    long = _long(pairs, ["level", "model"], quantities)
-    out = long.groupby(["level", "model", "quantity"])["value"].apply(_ratio_stats)
-    return out.unstack().reset_index()
+def ratios(results, quantities) -> pd.DataFrame:
+    """Statistics of the paired ratios per level and model: the study's Tables 2-4; one
+    quantity at a time."""
+    pairs = _Pairs.of(results)
+    keys = ["level", *MODEL]
+    per_quantity = {}
+    for q in quantities:
+        ratio = pairs.ratios(results[[q]][q].to_numpy())
+        long = pd.concat([pairs.keys[["level", *MODEL[1:]]].assign(model=m, value=ratio[m])
+                          for m in pairs.models], ignore_index=True)
+        per_quantity[q] = long.groupby(keys)["value"].apply(_ratio_stats)
+    return _table(per_quantity, keys)
+
+
+@dataclass(frozen=True)
+class _Pairs:
+    """Which pair each simulation belongs to, so that a peak of every simulation becomes a
+    float per pair and model."""
+    keys: pd.DataFrame   # one row per pair (its PAIR and MODEL keys but the model), sorted
+    pair: np.ndarray     # each simulation's row in keys
+    model: np.ndarray    # each simulation's model
+    models: list[str]    # the models other than FM1, in the order of the results
+
+    @classmethod
+    def of(cls, results) -> "_Pairs":
+        sims = results[[*PAIR, *MODEL]]
+        keys, pair = _coded(sims, [*PAIR, *MODEL[1:]])
+        model = sims["model"].to_numpy()
+        return cls(keys, pair, model, [m for m in pd.unique(model) if m != BASELINE])
+
+    def peaks(self, x: np.ndarray, model: str) -> np.ndarray:
+        """The model's peak x in each pair; NaN where the pair lacks the model."""
+        per_pair = np.full(len(self.keys), np.nan)
+        mine = self.model == model
+        per_pair[self.pair[mine]] = x[mine]
+        return per_pair
+
+    def ratios(self, x: np.ndarray) -> dict[str, np.ndarray]:
+        """Per model other than FM1: its peak x over FM1's in each pair."""
+        base = self.peaks(x, BASELINE)
+        base[base == 0.0] = np.nan
+        return {m: self.peaks(x, m) / base for m in self.models}
+
+
+def _coded(frame: pd.DataFrame, by: list[str]) -> tuple[pd.DataFrame, np.ndarray]:
+    """The distinct values of the columns `by` (a row each, sorted) and each row's number
+    among them."""
+    code = frame.groupby(by, sort=True).ngroup().to_numpy()
+    _, first = np.unique(code, return_index=True)
+    return frame[by].iloc[first].reset_index(drop=True), code
 
 
 def _ratio_stats(values: pd.Series) -> pd.Series:
@@ -70,15 +122,19 @@ def _ratio_stats(values: pd.Series) -> pd.Series:
     return stats.drop("zeros")
 
 
-def exceedances(results: pd.DataFrame, study: Study) -> pd.DataFrame:
-    """Per simulation and limit state: the probability that the demand exceeds the capacity
-    (0/1 for a fixed capacity). The demand is a magnitude: the peaks are, the residual base
-    displacement is signed (the side the base came to rest on) and is compared by its size."""
+def exceedance_counts(results, study: Study) -> pd.DataFrame:
+    """Per limit state, model, record and level: n, the simulations whose demand is known,
+    and z, the sum of their probabilities of exceeding the capacity (0/1 for a fixed
+    capacity): all that the fragility fit and its bootstrap over records need, from one demand
+    at a time. The demand is a magnitude: the peaks are, the residual base displacement is
+    signed (the side the base came to rest on) and is compared by its size."""
+    keys = [*MODEL, "record", "level"]
     frames = []
     for ls in study.limit_states:
-        p = fr.exceedance(np.abs(results[ls.quantity].to_numpy()), ls.median, ls.beta)
-        frames.append(results[["model", "record", "level"]].assign(limit_state=ls.name,
-                                                                   exceed=p))
+        sims = results[[*keys, ls.quantity]]
+        p = fr.exceedance(np.abs(sims.pop(ls.quantity).to_numpy()), ls.median, ls.beta)
+        counts = fr.cell_counts(sims.assign(exceed=p), "level", "exceed", MODEL)
+        frames.append(counts.assign(limit_state=ls.name))
     table = pd.concat(frames, ignore_index=True)
     # in the study's order, not alphabetical
     table["limit_state"] = pd.Categorical(table["limit_state"],
@@ -86,16 +142,22 @@ def exceedances(results: pd.DataFrame, study: Study) -> pd.DataFrame:
     return table
 
 
-def sensitivity(results: pd.DataFrame, study: Study) -> pd.DataFrame:
-    """Spearman's rho of each peak with each sampled (not fixed) friction parameter."""
+def sensitivity(results, study: Study) -> pd.DataFrame:
+    """Spearman's rho of each peak with each sampled (not fixed) friction parameter, per model
+    and level: the ranks of the parameters are kept, those of the peaks made one at a time."""
     sampled = [k for k, d in study.friction.distributions.items() if d.kind != "fixed"]
-    rows = []
-    for (model, level), group in results.groupby(["model", "level"]):
-        ranks = group[sampled + list(study.quantities)].rank()
-        for q in study.quantities:
-            for p in sampled:
-                rows.append({"model": model, "level": level, "quantity": q, "parameter": p,
-                             "rho": ranks[q].corr(ranks[p]), "count": len(group)})
-    return pd.DataFrame(rows, columns=["model", "level", "quantity", "parameter", "rho", "count"])
+    keys = [*MODEL, "level"]
+    cells, cell = _coded(results[keys], keys)
+    order = np.argsort(cell, kind="stable")
+    members = np.split(order, np.flatnonzero(np.diff(cell[order])) + 1)  # in the results' order
 
-
+    def ranks(column: str) -> list[pd.Series]:
+        x = results[[column]][column].to_numpy()
+        return [pd.Series(x[rows]).rank() for rows in members]
+    parameters = {p: ranks(p) for p in sampled}
+    rho = {q: [[r.corr(parameters[p][c]) for p in sampled] for c, r in enumerate(ranks(q))]
+           for q in study.quantities}
+    rows = [{**cells.iloc[c].to_dict(), "quantity": q, "parameter": p, "rho": rho[q][c][k],
+             "count": len(members[c])}
+            for c in range(len(cells)) for q in study.quantities for k, p in enumerate(sampled)]
+    return pd.DataFrame(rows, columns=[*keys, "quantity", "parameter", "rho", "count"])

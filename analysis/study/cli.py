@@ -158,11 +158,16 @@ def _check_report_folder(out: Path) -> None:
 
 
 def _recording(study: Study, results, agg, path: str, sims: list[int] | None) -> Path:
+    bad = [s for s in sims or [] if not 0 <= s < len(results)]
+    if bad:
+        raise InputError(f"sim {bad[0]} is not in this study (0-{len(results) - 1})",
+                         source="--rerun-runs")
     chosen = ({f"sim-{s}": s for s in sims} if sims else chosen_runs(study, results))
-    runs_history = histories(study, results, list(chosen.values()))
+    rows = results.rows(list(chosen.values()))  # those runs alone are read whole
+    runs_history = histories(study, rows)
     building = building_of(study)
-    runs = [rerun_log.logged_run(id, _as_run(results.iloc[sim]), building, runs_history[sim])
-            for id, sim in chosen.items()]
+    runs = [rerun_log.logged_run(id, _as_run(row), building, runs_history[sim])
+            for (id, sim), (_, row) in zip(chosen.items(), rows.iterrows())]
     scatter = results[["model", "level", *study.quantities]].rename(columns={"level": "im"})
     view = rerun_log.StudyView(scatter, study_report.curves(study, agg))
     return rerun_log.write_recording(path, runs, study=view)
@@ -178,7 +183,7 @@ def _as_run(row: pd.Series) -> pd.Series:
 
 def _rates(run: StudyRun) -> str:
     if not run.computed:
-        return f"all {len(run.results)} simulations were on disk"
+        return f"all {run.simulations} simulations were on disk"
     whole = run.computed / run.seconds
     engine = run.computed / run.engine_seconds
     resumed = f" ({run.resumed} were on disk)" if run.resumed else ""

@@ -170,18 +170,32 @@ def _wilson(z, n, confidence: float) -> tuple[np.ndarray, np.ndarray]:
     return centre - half, centre + half
 
 
-def stripe_counts(table: pd.DataFrame, im: str, exceed: str, group: list[str],
+def cell_counts(table: pd.DataFrame, im: str, exceed: str, group: list[str],
+                record: str = "record") -> pd.DataFrame:
+    """Per group, record and intensity level of a per-simulation table (table[exceed]: each
+    simulation's probability of exceeding the limit state, exceedance()): n, the simulations
+    with a known exceedance, and z, their sum. All that a fit and its bootstrap over records
+    need (fit_cells, stripe_counts). A group at a time: pandas' groupby over every key at once
+    sums a few cells differently in the last bit (measured on the demo), and the fits were
+    made from these sums."""
+    return pd.concat([sims.groupby([record, im], observed=True, sort=True)[exceed]
+                      .agg(n="count", z="sum").reset_index()
+                      .assign(**dict(zip(group, key)))[[*group, record, im, "n", "z"]]
+                      for key, sims in table.groupby(group, observed=True, sort=True)],
+                     ignore_index=True)
+
+
+def stripe_counts(cells: pd.DataFrame, im: str, group: list[str],
                   confidence: float = 0.90) -> pd.DataFrame:
     """Per group and intensity level: the stripe counts and empirical exceedance fractions.
 
-    table has one row per simulation; table[exceed] is its probability of exceeding the limit
-    state (exceedance()). Returns the columns *group, im, then n (simulations with a known
+    cells: cell_counts(). Returns the columns *group, im, then n (simulations with a known
     exceedance), exceedances (their sum, z_j), fraction (z_j / n_j) and fraction_lo,
     fraction_hi: the Wilson interval at `confidence` (with fractional z_j, from an uncertain
     capacity, an approximate band: the simulations are then not Bernoulli trials).
     """
-    stripes = (table.groupby([*group, im], observed=True, sort=True)[exceed]
-               .agg(n="count", exceedances="sum").reset_index())
+    stripes = (cells.groupby([*group, im], observed=True, sort=True)
+               .agg(n=("n", "sum"), exceedances=("z", "sum")).reset_index())
     stripes["fraction"] = stripes["exceedances"] / stripes["n"]
     stripes["fraction_lo"], stripes["fraction_hi"] = _wilson(stripes["exceedances"], stripes["n"], confidence)
     return stripes
@@ -192,27 +206,36 @@ def fit_table(table: pd.DataFrame, im: str, exceed: str, group: list[str], recor
     """One fitted fragility per group (e.g. model and limit state) of a per-simulation table.
 
     table[im] is the intensity level, table[exceed] the probability of exceedance, table[record]
-    the ground-motion record. Returns one row per group: *group, theta, beta (the MLE, nan where
-    it does not exist: see fit_lognormal), theta_p05, theta_p95, beta_p05, beta_p95 (the 90 % BCa
-    bootstrap interval over n_boot resamples of the records, from the resamples that could be fitted),
-    boot_fits (how many could), n (simulations behind the curve), records, levels, note (why
-    there is no fit, '' when there is).
+    the ground-motion record: fit_cells of their cell_counts.
+    """
+    return fit_cells(cell_counts(table, im, exceed, group, record), im, group, record,
+                     n_boot, seed)
+
+
+def fit_cells(cells: pd.DataFrame, im: str, group: list[str], record: str = "record",
+              n_boot: int = 200, seed: int = 0) -> pd.DataFrame:
+    """One fitted fragility per group from its counts per record and level (cell_counts).
+
+    Returns one row per group: *group, theta, beta (the MLE, nan where it does not exist: see
+    fit_lognormal), theta_p05, theta_p95, beta_p05, beta_p95 (the 90 % BCa bootstrap interval
+    over n_boot resamples of the records, from the resamples that could be fitted), boot_fits
+    (how many could), n (simulations behind the curve), records, levels, note (why there is
+    no fit, '' when there is).
 
     Every group is refitted on the same resampled record sets (one seeded generator, drawn
     once over all records), so the curves of different models are compared record for record.
     """
-    records = np.sort(table[record].unique())
-    levels = np.sort(table[im].unique())
+    records = np.sort(cells[record].unique())
+    levels = np.sort(cells[im].unique())
     # How many times each record appears in each resample (rows: resamples).
     times_drawn = np.random.default_rng(seed).multinomial(
         len(records), np.full(len(records), 1 / len(records)), size=n_boot)
     every_cell = pd.MultiIndex.from_product([records, levels], names=[record, im])
     rows = []
-    for key, sims in table.groupby(group, observed=True, sort=True):
-        cells = (sims.groupby([record, im], observed=True)[exceed].agg(n="count", z="sum")
-                 .reindex(every_cell, fill_value=0))
-        n_rj = cells["n"].to_numpy(float).reshape(len(records), len(levels))
-        z_rj = cells["z"].to_numpy(float).reshape(len(records), len(levels))
+    for key, counts in cells.groupby(group, observed=True, sort=True):
+        counts = counts.set_index([record, im])[["n", "z"]].reindex(every_cell, fill_value=0)
+        n_rj = counts["n"].to_numpy(float).reshape(len(records), len(levels))
+        z_rj = counts["z"].to_numpy(float).reshape(len(records), len(levels))
         rows.append({**dict(zip(group, key)), **_fit_with_bootstrap(levels, n_rj, z_rj, times_drawn)})
     return pd.DataFrame(rows)
 

@@ -30,24 +30,25 @@ class Aggregates:
     fragility: pd.DataFrame
     sensitivity: pd.DataFrame
     stripes: pd.DataFrame      # empirical exceedance fractions per model, limit state, level
-    pairs: pd.DataFrame        # the paired ratios themselves, one row per pair and model
+    pairs: pd.DataFrame        # the paired ratios of the peaks plotted, a row per pair and model
 
 
-def aggregates(study: Study, results: pd.DataFrame) -> Aggregates:
+def aggregates(study: Study, results) -> Aggregates:
+    """results: a DataFrame, or run.Results (each aggregate reads the columns it uses)."""
     q = study.quantities
-    ex = aggregate.exceedances(results, study) if study.limit_states else None
-    group = ["limit_state", "model"]
-    fragility = (fr.fit_table(ex, "level", "exceed", group, n_boot=N_BOOT,
-                              seed=study.friction.seed) if ex is not None else pd.DataFrame())
-    stripes = fr.stripe_counts(ex, "level", "exceed", group) if ex is not None else pd.DataFrame()
+    cells = aggregate.exceedance_counts(results, study) if study.limit_states else None
+    group = ["limit_state", *aggregate.MODEL]
+    fragility = (fr.fit_cells(cells, "level", group, n_boot=N_BOOT, seed=study.friction.seed)
+                 if cells is not None else pd.DataFrame())
+    stripes = fr.stripe_counts(cells, "level", group) if cells is not None else pd.DataFrame()
     if len(fragility):
         fragility.insert(2, "measure", _im_label(study))
     return Aggregates(aggregate.summary(results, q), aggregate.ratios(results, q), fragility,
                       aggregate.sensitivity(results, study), stripes,
-                      aggregate.paired_ratios(results, q))
+                      aggregate.paired_ratios(results, _shown(study)))
 
 
-def write(study: Study, manifest: dict, results: pd.DataFrame, agg: Aggregates,
+def write(study: Study, manifest: dict, results, agg: Aggregates,
           out) -> list[Path]:
     out = Path(out)
     paths = []
@@ -110,7 +111,7 @@ def _level(study: Study, level: float) -> str:
 
 # --- pages -----------------------------------------------------------------------------------
 
-def _pages(study: Study, manifest: dict, results: pd.DataFrame, agg: Aggregates):
+def _pages(study: Study, manifest: dict, results, agg: Aggregates):
     yield _title_page(study, manifest, results)
     for start in range(0, len(study.limit_states), 4):
         yield _fragility_page(study, agg, study.limit_states[start:start + 4])
@@ -120,9 +121,10 @@ def _pages(study: Study, manifest: dict, results: pd.DataFrame, agg: Aggregates)
     yield from _table_pages(study, agg)
 
 
-def _title_page(study: Study, manifest: dict, results: pd.DataFrame):
+def _title_page(study: Study, manifest: dict, results):
     rs, f, i = study.records, study.friction, study.intensity
-    records = results.drop_duplicates("record")
+    sims = results[["record", "anomalies"]]
+    records = sims["record"].unique()
     normalised = " (FEMA-normalised)" if rs.normalized else ""
     sources = [*(f"suite {s}{normalised}" for s in rs.suites), *(f"files {p}" for p in rs.files)]
     if rs.stochastic:
@@ -148,7 +150,7 @@ def _title_page(study: Study, manifest: dict, results: pd.DataFrame):
                  if seconds else ""),
               "engine        event-accurate stick/slip, f64, segments of at most 0.01 s, "
               "peaks on the grid and at every event"]
-    anomalies = int(results["anomalies"].gt(0).sum())
+    anomalies = int(sims["anomalies"].gt(0).sum())
     if anomalies:
         lines.append(f"warning       {anomalies} simulations hit the engine's events-per-"
                      "segment limit; their peaks are suspect")
@@ -230,8 +232,9 @@ def _finite(values: pd.Series) -> np.ndarray:
     return x[np.isfinite(x)]
 
 
-def _scatter_page(study: Study, results: pd.DataFrame):
+def _scatter_page(study: Study, results):
     shown = _shown(study)[:2]
+    results = results[["model", "level", *shown]]
     models = list(study.friction.models)
     fig, axes = pdf.figure("Intensity-response: every simulation (points) and the median per "
                            "level (line)", len(shown), len(models), sharey="row", sharex=True)

@@ -2,7 +2,8 @@
 
 DIR/study.json     what ran: the study, the plan's size and fingerprint, the time taken
 DIR/chunks/        rows-<start>-<stop>.parquet: the results of plan rows start..stop-1
-DIR/results.parquet  every plan row with its peaks, once all chunks are on disk
+DIR/results.parquet  every plan row with its peaks, once all chunks are on disk: copied from
+                   the chunk files one at a time, so that the client holds a chunk, not the study
 
 A chunk is named by the rows it holds, not by its number, so a run resumed with another
 --chunk-size still finds what is done. Each simulation is independent of its neighbours in
@@ -26,6 +27,7 @@ from typing import Callable
 
 import numpy as np
 import pandas as pd
+import pyarrow.parquet as pq
 
 from kernels.batch import Batch, PackedRecords, run_batch
 from kernels.friction import MODELS
@@ -34,8 +36,8 @@ from ..buildings import G, engine_systems
 from ..errors import InputError
 from ..files import remove_stale, write_atomically
 from ..motions.records import G_STANDARD
-from .config import (DRIFT_RATIO, PEAKS, Study, building_of, describe, load_records, parse_study,
-                    plan)
+from .config import (DRIFT_RATIO, PEAKS, PLAN_COLUMNS, Study, building_of, describe, load_records,
+                    parse_study, plan)
 
 DEFAULT_CHUNK = 20_000  # simulations per file on disk
 FIRST_LAUNCH = 1000     # simulations in a chunk's first launch, enough to keep the cores busy
@@ -58,7 +60,7 @@ class Progress:
 
 @dataclass(frozen=True)
 class StudyRun:
-    results: pd.DataFrame
+    simulations: int       # in results.parquet
     seconds: float         # the whole run: loading, planning, launches, writing
     engine_seconds: float  # the kernel launches alone
     computed: int          # simulations run now (the rest were on disk)
@@ -83,7 +85,7 @@ class ClusterLost(RuntimeError):
 
 def run_study(study: Study, out, *, chunk_size: int = DEFAULT_CHUNK, resume: bool = False,
               progress: Callable[[Progress], None] | None = None, cluster=None) -> StudyRun:
-    """Run every simulation of the study not yet on disk; return all results.
+    """Run every simulation of the study not yet on disk, then write results.parquet.
 
     cluster: an analysis.study.cluster.Cluster to run the chunks on; None: in this process.
     Everything is read and checked (the cluster and its workers too) before the folder is
@@ -98,8 +100,8 @@ def run_study(study: Study, out, *, chunk_size: int = DEFAULT_CHUNK, resume: boo
     engine = _Launches(study, records)  # before the claim: a bad building claims nothing
     with _backend(engine, cluster) as backend, _claimed(out, manifest, resume):
         chunks = out / "chunks"
-        done = _chunks_on_disk(chunks, table)
-        on_disk, computed = sum(len(frame) for frame in done), 0
+        done = _chunks_on_disk(chunks, table, _columns(study))
+        on_disk, computed = sum(hi - lo for lo, hi in done), 0
         parts = [table.iloc[lo:hi] for lo, hi in _todo(len(table), done, chunk_size)]
         try:
             for frame in backend.frames(parts, keep=lambda f: _write_chunk(chunks, f)):
@@ -113,15 +115,14 @@ def run_study(study: Study, out, *, chunk_size: int = DEFAULT_CHUNK, resume: boo
             raise Interrupted(_count_on_disk(chunks), len(table)) from None
         except ClusterLost as lost:
             raise ClusterLost(str(lost), _count_on_disk(chunks), len(table)) from None
-        results = _assemble(done, len(table))
         write_atomically(out / "results.parquet",
-                         lambda tmp: results.to_parquet(tmp, index=False))
+                         lambda tmp: _assemble(tmp, chunks, done, len(table)))
         seconds = time.perf_counter() - start
         if computed:  # a run that found everything on disk keeps the times of the one that ran
             manifest.update(seconds=round(seconds, 3), engine_seconds=round(engine.seconds, 3),
                             computed=computed, resumed=on_disk)
         _write_json(out / "study.json", manifest)
-    return StudyRun(results, seconds, engine.seconds, computed, on_disk)
+    return StudyRun(len(table), seconds, engine.seconds, computed, on_disk)
 
 
 @contextmanager
@@ -176,12 +177,15 @@ class _Launches:
         return pd.concat(frames, ignore_index=True)
 
 
-def _write_chunk(chunks: Path, frame: pd.DataFrame) -> pd.DataFrame:
-    """The chunk file of the frame's plan rows (consecutive sims)."""
+def _write_chunk(chunks: Path, frame: pd.DataFrame) -> tuple[int, int]:
+    """The chunk file of the frame's plan rows (consecutive sims): their range lo, hi."""
     lo, hi = int(frame["sim"].iloc[0]), int(frame["sim"].iloc[-1]) + 1
-    write_atomically(chunks / f"rows-{lo:08d}-{hi:08d}.parquet",
-                     lambda tmp: frame.to_parquet(tmp, index=False))
-    return frame
+    write_atomically(_chunk(chunks, lo, hi), lambda tmp: frame.to_parquet(tmp, index=False))
+    return lo, hi
+
+
+def _chunk(chunks: Path, lo: int, hi: int) -> Path:
+    return chunks / f"rows-{lo:08d}-{hi:08d}.parquet"
 
 
 def _count_on_disk(chunks: Path) -> int:
@@ -211,8 +215,14 @@ def _simulate(systems, packed: PackedRecords, pga: np.ndarray, rows: pd.DataFram
     return _frame(rows, run_batch(systems, packed, batch_of(rows), g=G).peaks, pga, study)
 
 
+def _columns(study: Study) -> list[str]:
+    """The columns of a results row, in _frame's order."""
+    return [*PLAN_COLUMNS, "pga_g", *PEAKS, *DIAGNOSTICS,
+            *([DRIFT_RATIO] if study.storey_height else [])]
+
+
 def _frame(rows: pd.DataFrame, peaks: dict, pga: np.ndarray, study: Study) -> pd.DataFrame:
-    """The plan rows with their peaks, and the PGA and drift ratio these imply."""
+    """The plan rows with their peaks, and the PGA and drift ratio these imply (_columns)."""
     frame = rows.reset_index(drop=True).copy()
     frame["pga_g"] = rows["scale"].to_numpy() * pga[rows["record"].to_numpy()] / G_STANDARD
     for name in PEAKS + DIAGNOSTICS:
@@ -222,11 +232,11 @@ def _frame(rows: pd.DataFrame, peaks: dict, pga: np.ndarray, study: Study) -> pd
     return frame
 
 
-def _todo(n: int, done: list[pd.DataFrame], chunk_size: int) -> list[tuple[int, int]]:
+def _todo(n: int, done: list[tuple[int, int]], chunk_size: int) -> list[tuple[int, int]]:
     """Row ranges not on disk, cut into chunks of at most chunk_size rows."""
     missing = np.ones(n, dtype=bool)
-    for frame in done:
-        missing[frame["sim"].to_numpy()] = False
+    for lo, hi in done:
+        missing[lo:hi] = False
     edges = np.flatnonzero(np.diff(np.concatenate([[0], missing.astype(np.int8), [0]])))
     ranges = []
     for lo, hi in zip(edges[::2], edges[1::2]):
@@ -234,32 +244,48 @@ def _todo(n: int, done: list[pd.DataFrame], chunk_size: int) -> list[tuple[int, 
     return ranges
 
 
-def _chunks_on_disk(chunks: Path, table: pd.DataFrame) -> list[pd.DataFrame]:
-    """The readable chunks whose rows match the plan; an unreadable one is removed, so that
-    its rows are computed again. A file not named like a chunk is not ours: left alone."""
-    found = []
+def _chunks_on_disk(chunks: Path, table: pd.DataFrame, columns: list[str]) -> list[tuple[int, int]]:
+    """The row ranges of the readable chunks whose rows match the plan, with the columns of
+    this version's results; an unreadable one, or one whose rows an earlier chunk holds, is
+    removed, so that its rows are computed again. A file not named like a chunk is not ours:
+    left alone. Only a chunk's sim and model are read."""
+    found, covered = [], np.zeros(len(table), dtype=bool)
     for path in sorted(chunks.iterdir()):
         name = _CHUNK_NAME.fullmatch(path.name)
         if name is None or not path.is_file():
             continue
         lo, hi = map(int, name.groups())
         try:
-            frame = pd.read_parquet(path)
-            ok = (list(frame["sim"]) == list(range(lo, hi)) and hi <= len(table)
+            frame = pd.read_parquet(path, columns=["sim", "model"])
+            ok = (hi <= len(table) and not covered[lo:hi].any()
+                  and pq.read_schema(path).names == columns
+                  and (frame["sim"].to_numpy() == np.arange(lo, hi)).all()
                   and (frame["model"].to_numpy() == table["model"].to_numpy()[lo:hi]).all())
         except Exception:  # noqa: BLE001 - a torn or foreign file: recompute its rows
             ok = False
         if ok:
-            found.append(frame)
+            found.append((lo, hi))
+            covered[lo:hi] = True
         else:
             path.unlink()
     return found
 
 
-def _assemble(frames: list[pd.DataFrame], n: int) -> pd.DataFrame:
-    results = pd.concat(frames, ignore_index=True).drop_duplicates("sim").sort_values("sim")
-    assert len(results) == n and (results["sim"].to_numpy() == np.arange(n)).all()
-    return results.reset_index(drop=True)
+def _assemble(path: Path, chunks: Path, done: list[tuple[int, int]], n: int) -> None:
+    """results.parquet from the chunk files in the order of their rows, one row group (or a
+    few) per chunk: one chunk in memory at a time."""
+    done = sorted(done)
+    assert [lo for lo, _ in done] == [0, *(hi for _, hi in done[:-1])] and done[-1][1] == n
+    writer = None
+    try:
+        for lo, hi in done:
+            rows = pq.read_table(_chunk(chunks, lo, hi))
+            if writer is None:
+                writer = pq.ParquetWriter(path, rows.schema)
+            writer.write_table(rows)
+    finally:
+        if writer is not None:
+            writer.close()
 
 
 # --- the output folder -----------------------------------------------------------------------
@@ -375,7 +401,36 @@ def _write_json(path: Path, data: dict) -> None:
     write_atomically(path, lambda tmp: tmp.write_text(json.dumps(data, indent=1) + "\n"))
 
 
-def load_results(out) -> tuple[Study, dict, pd.DataFrame]:
+class Results:
+    """A finished run's results.parquet, read a few columns at a time: results[["model", q]]
+    as of a DataFrame, so that an aggregate holds the columns it uses, not the study."""
+
+    def __init__(self, path: Path, rebuild: str):
+        self.path, self._rebuild = path, rebuild
+        self._rows = self._read(lambda: pq.read_metadata(path)).num_rows  # a torn file: now
+
+    def __len__(self) -> int:
+        return self._rows
+
+    def __getitem__(self, columns: list[str]) -> pd.DataFrame:
+        return self._read(lambda: pd.read_parquet(self.path, columns=list(columns)))
+
+    def rows(self, sims: list[int]) -> pd.DataFrame:
+        """Every column of the simulations sims, in that order (the row groups that hold
+        them are read)."""
+        found = self._read(lambda: pd.read_parquet(self.path, filters=[("sim", "in", sims)]))
+        return found.set_index("sim", drop=False).loc[sims].reset_index(drop=True)
+
+    def _read(self, read):
+        try:
+            return read()
+        except (OSError, ValueError) as exc:  # pyarrow's errors are both
+            raise InputError(f"results.parquet cannot be read ({str(exc).splitlines()[0]}); "
+                             f"rebuild it from the chunks: {self._rebuild}",
+                             source=str(self.path.parent)) from None
+
+
+def load_results(out) -> tuple[Study, dict, Results]:
     """A finished run's study (parsed again from the text it ran, its files relative to the
     study file's folder as it ran), manifest and results, for `stickslip study report DIR`."""
     out = Path(out)
@@ -386,20 +441,17 @@ def load_results(out) -> tuple[Study, dict, pd.DataFrame]:
     manifest = _read_manifest(out / "study.json")
     config = manifest["config"]
     study = parse_study(config["text"], Path(config["path"]))
-    try:
-        results = pd.read_parquet(out / "results.parquet")
-    except (OSError, ValueError) as exc:  # pyarrow's errors are both
-        raise InputError(f"results.parquet cannot be read ({str(exc).splitlines()[0]}); "
-                         f"rebuild it from the chunks: stickslip study {config['path']} --out "
-                         f"{out} --resume", source=str(out)) from None
+    results = Results(out / "results.parquet",
+                      f"stickslip study {config['path']} --out {out} --resume")
     return study, manifest, results
 
 
 # --- histories of chosen runs ----------------------------------------------------------------
 
-def chosen_runs(study: Study, results: pd.DataFrame) -> dict[str, int]:
+def chosen_runs(study: Study, results) -> dict[str, int]:
     """For each model at the highest level: the run with the largest base displacement and
-    the median one (id -> sim)."""
+    the median one (id -> sim). results: a DataFrame or Results."""
+    results = results[["sim", "model", "level", "base_disp_max"]]
     top = results[results["level"] == max(study.intensity.levels)]
     chosen = {}
     for model, rows in top.groupby("model", sort=False):
@@ -409,14 +461,9 @@ def chosen_runs(study: Study, results: pd.DataFrame) -> dict[str, int]:
     return chosen
 
 
-def histories(study: Study, results: pd.DataFrame, sims: list[int]) -> dict[int, dict]:
-    """The time histories of a few simulations, run again (the engine is deterministic: the
-    same row gives the same peaks)."""
-    bad = [s for s in sims if not 0 <= s < len(results)]
-    if bad:
-        raise InputError(f"sim {bad[0]} is not in this study (0-{len(results) - 1})",
-                         source="--rerun-runs")
+def histories(study: Study, rows: pd.DataFrame) -> dict[int, dict]:
+    """The time histories of a few simulations (rows of the results), run again (the engine
+    is deterministic: the same row gives the same peaks)."""
     systems, packed = _engine_inputs(study, load_records(study))
-    done = run_batch(systems, packed, batch_of(results.iloc[sims]), g=G,
-                     history=range(len(sims)))
-    return {sim: done.histories[j] for j, sim in enumerate(sims)}
+    done = run_batch(systems, packed, batch_of(rows), g=G, history=range(len(rows)))
+    return {int(sim): done.histories[j] for j, sim in enumerate(rows["sim"])}
