@@ -6,6 +6,7 @@ import textwrap
 
 import numpy as np
 import pandas as pd
+import pyarrow.parquet as pq
 import pytest
 
 from analysis.cli import main
@@ -135,6 +136,26 @@ def test_results_do_not_depend_on_chunks_or_resume(tmp_path, random_study):
     for other in ("b", "c"):
         pd.testing.assert_frame_equal(a, pd.read_parquet(tmp_path / other / "results.parquet"))
     assert a["drift_ratio_max"].equals(a["drift_max"] / 3.0)
+
+
+def test_results_are_the_chunks_streamed_one_after_the_other(tmp_path, random_study):
+    """results.parquet is the chunk files in the order of their rows, a row group each (the
+    client held one chunk at a time), equal to them concatenated. On --resume, a chunk whose
+    rows an earlier one holds, or whose columns are not this version's, is removed: the
+    first is covered, the second's rows are computed again; the results do not change."""
+    study = load_study(random_study)
+    out = tmp_path / "out"
+    run_study(study, out, chunk_size=10)
+    chunks = sorted((out / "chunks").glob("rows-*.parquet"))
+    whole = pd.concat([pd.read_parquet(c) for c in chunks], ignore_index=True)
+    assert len(chunks) == 6 and pq.ParquetFile(out / "results.parquet").num_row_groups == 6
+    assert pd.read_parquet(out / "results.parquet").equals(whole)
+    whole.iloc[5:15].to_parquet(out / "chunks" / "rows-00000005-00000015.parquet", index=False)
+    whole.iloc[20:30].assign(extra=1.0).to_parquet(chunks[2], index=False)
+    resumed = run_study(study, out, resume=True)
+    assert (resumed.computed, resumed.resumed) == (10, 44)
+    assert sorted((out / "chunks").glob("rows-*.parquet")) == chunks
+    assert pd.read_parquet(out / "results.parquet").equals(whole)
 
 
 def test_resume_refuses_another_study_and_a_run_is_not_overwritten(tmp_path, random_study,
