@@ -319,9 +319,9 @@ def test_the_limits_themselves_are_accepted(tmp_path, elcentro, intensity):
 
 def test_a_plan_that_cannot_fit_is_refused_before_it_is_built(tmp_path, capsys, elcentro):
     """samples = 1e12 raised MemoryError while the plan was built: 1 record x 2 levels x
-    1e12 samples x 3 models, about 1 kB each (BYTES_PER_SIMULATION)."""
+    1e12 samples x 3 models, about 350 B each (BYTES_PER_SIMULATION)."""
     refused(tmp_path, capsys, _changed("samples = 2", "samples = 1000000000000"),
-            "[friction]", "6e+12 simulations need about 6 PB of memory", "give fewer samples",
+            "[friction]", "6e+12 simulations need about 2.1 PB of memory", "give fewer samples",
             record=elcentro)
 
 

@@ -50,9 +50,11 @@ STOREY_PEAKS = ("top_disp_max", "top_acc_max", "drift_max", DRIFT_RATIO)  # NaN 
 # PGA they give, as every scaled record is (in plan).
 LEVEL_LIMITS = {"pga": PGA_LIMIT, "pgv": 5.0, "sa": 2.5 * PGA_LIMIT}
 SA_PERIODS = (0.01, 10.0)
-# Memory at its peak (run, then the report's aggregates), measured with tracemalloc: 0.97 kB
-# per simulation at 48 000 simulations, 26 B per sample of a generated record (4 001 samples).
-BYTES_PER_SIMULATION = 1_000
+# Memory at its peak: building the plan, 320 B per simulation (peak RSS, 10 million of them);
+# the demo's peak RSS grows by 330 B per simulation from 52 800 to 211 200 (the chunks are
+# on disk, the report reads a few columns at a time: 218 B per row at 10 million). 26 B per
+# sample of a generated record (4 001 samples, tracemalloc).
+BYTES_PER_SIMULATION = 350
 BYTES_PER_GENERATED_SAMPLE = 26
 
 
