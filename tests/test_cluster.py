@@ -262,6 +262,43 @@ def test_a_worker_without_this_stickslip_is_refused_before_any_chunk(tmp_path, s
     assert not (tmp_path / "out").exists()
 
 
+def test_a_worker_of_another_version_joining_late_ends_the_run(tmp_path, study_file, reference,
+                                                               capsys, monkeypatch):
+    """When the first chunk is on disk a worker of another stickslip joins and the checked
+    worker retires (its data moved to the other): the chunks left go to the late worker, it
+    refuses the first, and the run ends with exit 1 and one line naming both versions;
+    --resume (here in this process) finishes the same study."""
+    import distributed
+    from analysis.study import cli as study_cli
+    out, show, late = tmp_path / "out", study_cli.ProgressBar.__call__, []
+    with _cluster(tmp_path, [ROOT]) as (_, address, processes):
+        def join_late(bar, p):
+            show(bar, p)
+            if not late:  # the checked worker paused while the late one starts: chunks left
+                processes[1].send_signal(signal.SIGSTOP)
+                late.append(_worker(address, _another_version(tmp_path)))
+                processes.append(late[0])
+                _wait_for_workers(address, 2)
+                processes[1].send_signal(signal.SIGCONT)
+                with distributed.Client(address, timeout=20) as client:
+                    checked = [w for w, pid in client.run(os.getpid, on_error="return").items()
+                               if pid == processes[1].pid]
+                    client.retire_workers(checked)
+        monkeypatch.setattr(study_cli.ProgressBar, "__call__", join_late)
+        with pytest.raises(SystemExit) as ended:
+            main(["study", str(study_file), "--out", str(out), "--scheduler", address,
+                  "--chunk-size", "2"])
+    assert ended.value.code == 1
+    err = [line for line in capsys.readouterr().err.splitlines() if "simulations [" not in line]
+    assert len(err) == 1 and "joined running stickslip 0.1.0 (engine " in err[0], err
+    assert "this client 0.1.0 (engine " in err[0]
+    on_disk = len(list((out / "chunks").glob("rows-*.parquet")))
+    assert f"{2 * on_disk} of {SIMS} simulations are on disk" in err[0] and on_disk < SIMS // 2
+    monkeypatch.undo()
+    assert main(["study", str(study_file), "--out", str(out), "--resume"]) == 0
+    assert _results(out).equals(reference)
+
+
 def test_a_lost_scheduler_ends_the_run_keeping_its_chunks(tmp_path, study_file, reference,
                                                           capsys, monkeypatch):
     """kill -9 of the scheduler when the first chunk is on disk: exit 1 with one line, the

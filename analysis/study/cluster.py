@@ -6,6 +6,10 @@ systems and the packed records once (scattered), then per chunk the Batch arrays
 rows (numpy), and sends back the peaks (numpy). The chunk files are those of an in-process run,
 so --resume may continue with another backend.
 
+Every worker runs this stickslip: those there at the start are asked before any chunk runs;
+one that joins later checks the client's version against its own with each chunk, and a
+mismatch ends the run (its chunks on disk kept, for --resume) instead of mixing two engines.
+
 Taichi on a worker: ti.init and every launch on one thread of its own (the first launch must
 run on the thread that called ti.init), with as many CPU threads as the worker has; Dask starts
 its worker processes by spawn, never by fork, so nothing forks after ti.init.
@@ -13,6 +17,7 @@ its worker processes by spawn, never by fork, so nothing forks after ti.init.
 from __future__ import annotations
 
 import contextlib
+import functools
 import hashlib
 import io
 import json
@@ -46,6 +51,7 @@ class Cluster:
         return Chunks(self, engine)
 
 
+@functools.cache  # an installation does not change under a running process
 def stickslip_version() -> str:
     """The package version and a digest of the engine's source: two workers with the same
     digest compute the same peaks from the same rows."""
@@ -73,7 +79,7 @@ class Chunks:
     def __enter__(self) -> "Chunks":
         try:
             self.client = self._stack.enter_context(_client(self.cluster))
-            _check_workers(self.client, self.address)
+            self.version = _check_workers(self.client, self.address)
             self.client.register_plugin(TaichiCache(), name="stickslip-taichi-cache")
             self._shared = self.client.scatter((self.engine.systems, self.engine.packed),
                                                broadcast=True)
@@ -95,7 +101,8 @@ class Chunks:
     def frames(self, parts: list, keep=None):
         """Each part of the plan with its peaks, in the order the chunks arrive (keep: for
         the in-process launches; a chunk on the cluster arrives whole or not at all)."""
-        futures = {self.client.submit(chunk_peaks, self._shared, batch_of(rows), pure=False): rows
+        futures = {self.client.submit(chunk_peaks, self._shared, batch_of(rows), self.version,
+                                      pure=False): rows
                    for rows in parts}
         try:
             for future in distributed.as_completed(futures):
@@ -104,6 +111,8 @@ class Chunks:
                 except (OSError, distributed.client.FutureCancelledError) as exc:
                     raise ClusterLost(f"lost the Dask scheduler at {self.address} "
                                       f"({type(exc).__name__})") from None
+                except OtherVersion as exc:
+                    raise ClusterLost(str(exc)) from None
                 self.engine.seconds += seconds
                 yield self.engine.frame(futures[future], peaks)
         finally:
@@ -149,8 +158,9 @@ def _address_in(path: str) -> str:
                          source="--scheduler-file") from None
 
 
-def _check_workers(client: distributed.Client, address: str) -> None:
-    """At least one worker, and every worker runs this stickslip: refused before any chunk."""
+def _check_workers(client: distributed.Client, address: str) -> str:
+    """At least one worker, and every worker runs this stickslip: refused before any chunk.
+    Returns this stickslip's version."""
     try:
         client.wait_for_workers(1, timeout=CONNECT_SECONDS)
     except TimeoutError:
@@ -167,6 +177,7 @@ def _check_workers(client: distributed.Client, address: str) -> None:
             raise InputError(f"worker {worker} runs stickslip {version}, this client "
                              f"{ours}; install the same version on every worker",
                              source="--scheduler")
+    return ours
 
 
 # --- on a worker -----------------------------------------------------------------------------
@@ -175,8 +186,18 @@ _taichi: ThreadPoolExecutor | None = None  # this worker process's Taichi thread
 _taichi_lock = threading.Lock()
 
 
-def chunk_peaks(shared: tuple, batch: Batch) -> tuple[dict, float]:
-    """A chunk's peaks and the seconds of its launch, on the worker's Taichi thread."""
+class OtherVersion(RuntimeError):
+    """This worker runs another stickslip than the client that sent the chunk."""
+
+
+def chunk_peaks(shared: tuple, batch: Batch, version: str) -> tuple[dict, float]:
+    """A chunk's peaks and the seconds of its launch, on the worker's Taichi thread; refused
+    by a worker that runs another stickslip than the client's `version` (one that joined
+    after the client checked the workers)."""
+    if stickslip_version() != version:
+        raise OtherVersion(f"worker {distributed.get_worker().address} joined running "
+                           f"stickslip {stickslip_version()}, this client {version}; install "
+                           "the same version on every worker")
     global _taichi
     with _taichi_lock:
         if _taichi is None:

@@ -76,7 +76,8 @@ class Interrupted(KeyboardInterrupt):
 
 
 class ClusterLost(RuntimeError):
-    """The cluster went away mid-run (the scheduler lost): what is on disk now."""
+    """The cluster cannot go on (the scheduler lost, a worker of another stickslip joined):
+    what is on disk now."""
 
     def __init__(self, why: str, on_disk: int = 0, total: int = 0):
         super().__init__(why)
