@@ -262,6 +262,20 @@ def test_a_worker_without_this_stickslip_is_refused_before_any_chunk(tmp_path, s
     assert not (tmp_path / "out").exists()
 
 
+def _ended(study_file: Path, out: Path, address: str, capsys) -> str:
+    """The study on the scheduler in chunks of 2, ended mid-run: exit 1 and one line, which
+    counts the chunks on disk (fewer than half of them)."""
+    with pytest.raises(SystemExit) as ended:
+        main(["study", str(study_file), "--out", str(out), "--scheduler", address,
+              "--chunk-size", "2"])
+    assert ended.value.code == 1
+    err = [line for line in capsys.readouterr().err.splitlines() if "simulations [" not in line]
+    on_disk = len(list((out / "chunks").glob("rows-*.parquet")))
+    assert len(err) == 1 and f"{2 * on_disk} of {SIMS} simulations are on disk" in err[0], err
+    assert on_disk < SIMS // 2
+    return err[0]
+
+
 def test_a_worker_of_another_version_joining_late_ends_the_run(tmp_path, study_file, reference,
                                                                capsys, monkeypatch):
     """When the first chunk is on disk a worker of another stickslip joins and the checked
@@ -285,15 +299,8 @@ def test_a_worker_of_another_version_joining_late_ends_the_run(tmp_path, study_f
                                if pid == processes[1].pid]
                     client.retire_workers(checked)
         monkeypatch.setattr(study_cli.ProgressBar, "__call__", join_late)
-        with pytest.raises(SystemExit) as ended:
-            main(["study", str(study_file), "--out", str(out), "--scheduler", address,
-                  "--chunk-size", "2"])
-    assert ended.value.code == 1
-    err = [line for line in capsys.readouterr().err.splitlines() if "simulations [" not in line]
-    assert len(err) == 1 and "joined running stickslip 0.1.0 (engine " in err[0], err
-    assert "this client 0.1.0 (engine " in err[0]
-    on_disk = len(list((out / "chunks").glob("rows-*.parquet")))
-    assert f"{2 * on_disk} of {SIMS} simulations are on disk" in err[0] and on_disk < SIMS // 2
+        err = _ended(study_file, out, address, capsys)
+    assert "joined running stickslip 0.1.0 (engine " in err and "this client 0.1.0 (engine " in err
     monkeypatch.undo()
     assert main(["study", str(study_file), "--out", str(out), "--resume"]) == 0
     assert _results(out).equals(reference)
@@ -311,14 +318,8 @@ def test_a_lost_scheduler_ends_the_run_keeping_its_chunks(tmp_path, study_file, 
             if processes[0].poll() is None:
                 processes[0].kill()
         monkeypatch.setattr(study_cli.ProgressBar, "__call__", kill_scheduler)
-        with pytest.raises(SystemExit) as lost:
-            main(["study", str(study_file), "--out", str(out), "--scheduler", address,
-                  "--chunk-size", "2"])
-    assert lost.value.code == 1
-    err = [line for line in capsys.readouterr().err.splitlines() if "simulations [" not in line]
-    on_disk = len(list((out / "chunks").glob("rows-*.parquet")))
-    assert len(err) == 1 and f"lost the Dask scheduler at {address}" in err[0], err
-    assert f"{2 * on_disk} of {SIMS} simulations are on disk" in err[0] and on_disk < SIMS // 2
+        err = _ended(study_file, out, address, capsys)
+    assert f"lost the Dask scheduler at {address}" in err
     monkeypatch.undo()
     assert main(["study", str(study_file), "--out", str(out), "--resume"]) == 0
     assert _results(out).equals(reference)
