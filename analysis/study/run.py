@@ -36,8 +36,8 @@ from ..buildings import G, engine_systems
 from ..errors import InputError
 from ..files import remove_stale, write_atomically
 from ..motions.records import G_STANDARD
-from .config import (DRIFT_RATIO, PEAKS, PLAN_COLUMNS, Study, building_of, describe, load_records,
-                    parse_study, plan)
+from .config import (DRIFT_RATIO, PEAKS, Study, building_of, describe, load_records, parse_study,
+                    plan)
 
 DEFAULT_CHUNK = 20_000  # simulations per file on disk
 FIRST_LAUNCH = 1000     # simulations in a chunk's first launch, enough to keep the cores busy
@@ -101,7 +101,7 @@ def run_study(study: Study, out, *, chunk_size: int = DEFAULT_CHUNK, resume: boo
     engine = _Launches(study, records)  # before the claim: a bad building claims nothing
     with _backend(engine, cluster) as backend, _claimed(out, manifest, resume):
         chunks = out / "chunks"
-        done = _chunks_on_disk(chunks, table, _columns(study))
+        done = _chunks_on_disk(chunks, table, _columns(study, table))
         on_disk, computed = sum(hi - lo for lo, hi in done), 0
         parts = [table.iloc[lo:hi] for lo, hi in _todo(len(table), done, chunk_size)]
         try:
@@ -216,9 +216,9 @@ def _simulate(systems, packed: PackedRecords, pga: np.ndarray, rows: pd.DataFram
     return _frame(rows, run_batch(systems, packed, batch_of(rows), g=G).peaks, pga, study)
 
 
-def _columns(study: Study) -> list[str]:
-    """The columns of a results row, in _frame's order."""
-    return [*PLAN_COLUMNS, "pga_g", *PEAKS, *DIAGNOSTICS,
+def _columns(study: Study, table: pd.DataFrame) -> list[str]:
+    """The columns of a results row of the plan table, in _frame's order."""
+    return [*table.columns, "pga_g", *PEAKS, *DIAGNOSTICS,
             *([DRIFT_RATIO] if study.storey_height else [])]
 
 
