@@ -1,5 +1,5 @@
-"""The stickslip command: `run` (one simulation, or a cases file), `bench`, `paper`, `study`
-and `view` (a Rerun recording).
+"""The stickslip command: `run` (one simulation, or a cases file), `bench`, `paper`, `study`,
+`view` (a Rerun recording) and `crosscheck` (against OpenSees).
 
 Bad input (InputError, a missing or unwritable file) ends with one line on stderr,
 `stickslip: error: ...`, and exit code 2, never a traceback.
@@ -26,7 +26,9 @@ import pandas as pd  # noqa: E402
 from kernels.batch import DEFAULT_SEGMENT  # noqa: E402
 from kernels.engine import ensure_taichi  # noqa: E402
 
+from . import crosscheck as xcheck  # noqa: E402
 from . import rerun_log  # noqa: E402
+from .buildings import G  # noqa: E402
 from .errors import InputError  # noqa: E402
 from .files import check_folder, check_not_inputs, write_csv  # noqa: E402
 from .motions.records import G_STANDARD, PLAUSIBLE_PGA_G, find_record  # noqa: E402
@@ -146,6 +148,17 @@ def _parser() -> argparse.ArgumentParser:
                            "(default %(default)s)")
     view.set_defaults(command=_view)
     cli_study.add_parser(commands, _count)
+    cross = commands.add_parser(
+        "crosscheck", help="one case on the engine and on OpenSees, peaks side by side",
+        description="The case (flags as for run; FM1, or FM3 at delta 1) run by the engine "
+        "and by OpenSees (flatSliderBearing or singleFPBearing, Coulomb or VelDependent "
+        f"friction) at each of --settings; needs the opensees extra: {xcheck.INSTALL}.")
+    _add_case_flags(cross)
+    cross.add_argument("--settings", type=xcheck.parse_settings, default="usual,fine",
+                       metavar="NAME,...", help="OpenSees settings, each usual (stick "
+                       "displacement 0.5 mm, 4 steps per record step), fine (1e-7 m, 100 "
+                       "steps) or STICK_DISP:STEPS (default %(default)s)")
+    cross.set_defaults(command=_crosscheck)
     return parser
 
 
@@ -395,6 +408,50 @@ def _screenshot(rrd, png, size: str = "1280x800") -> Path:
     rerun_log.screenshot(rrd, png, size=size)
     print(f"{rrd} -> {png}")
     return Path(png)
+
+
+# --- crosscheck ------------------------------------------------------------------------------
+
+def _crosscheck(args) -> None:
+    params = SimulationParams(**{field: getattr(args, field) for field in CASE_COLUMNS})
+    check = xcheck.crosscheck(params, args.settings)
+    b = check.building
+    print(_what_ran(check))
+    radius = xcheck.pendulum_radius(b)
+    bearing = "flatSliderBearing" if radius is None else f"singleFPBearing R={radius:g} m"
+    print(f"OpenSees {xcheck.opensees_version()}: {bearing}, frictionModel "
+          f"{xcheck.friction_text(check.friction)}, W = {b.total_mass * G:.6g} N, Newmark "
+          f"average acceleration, the engine's {100 * b.damping_ratio:g} % fixed-base modal "
+          "damping as dashpots")
+    for run in check.opensees:
+        print(f"  {run.settings.name}: kInit {run.kinit:.4g} N/m (stick displacement "
+              f"{run.settings.stick_disp:g} m), dt {run.dt:g} s ({run.steps} steps)")
+    print(f"  {'':<44}{'stickslip':>12}" + "".join(f"{'OpenSees ' + r.settings.name:>24}"
+                                                    for r in check.opensees))
+    for column, label, unit in CROSSCHECK_LINES:
+        engine = check.row[column]
+        cells = [_versus(r, column, engine) for r in check.opensees]
+        print(f"  {f'{label} ({unit})':<44}{_number_or_na(engine):>12}"
+              + "".join(f"{c:>24}" for c in cells))
+    print(f"  {'time (s)':<44}{check.engine_seconds:>12.3g}"
+          + "".join(f"{r.seconds:>24.3g}" for r in check.opensees))
+
+
+CROSSCHECK_LINES = PEAK_LINES[:5]  # the peaks and the residual base displacement
+
+
+def _number_or_na(x: float) -> str:
+    return "n/a" if math.isnan(x) else f"{x:.4g}"
+
+
+def _versus(run, column: str, engine: float) -> str:
+    """OpenSees' value and how far from the engine's, or where it stopped."""
+    if run.failed_at is not None:
+        return f"no convergence at {run.failed_at:.4g} s"
+    value = run.peaks[column]
+    if math.isnan(value) or column == "base_disp_residual":  # signed, may be near 0: no %
+        return _number_or_na(value)
+    return f"{value:.4g} ({100 * (value - engine) / abs(engine):+.2f} %)"
 
 
 # --- view ------------------------------------------------------------------------------------
