@@ -154,7 +154,7 @@ def _parser() -> argparse.ArgumentParser:
         "and by OpenSees (flatSliderBearing or singleFPBearing, Coulomb or VelDependent "
         f"friction) at each of --settings; needs the opensees extra: {xcheck.INSTALL}.")
     _add_case_flags(cross)
-    cross.add_argument("--settings", type=xcheck.parse_settings, default="usual,fine",
+    cross.add_argument("--settings", default="usual,fine",
                        metavar="NAME,...", help="OpenSees settings, each usual (stick "
                        "displacement 0.5 mm, 4 steps per record step), fine (1e-7 m, 100 "
                        "steps) or STICK_DISP:STEPS (default %(default)s)")

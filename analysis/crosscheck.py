@@ -151,13 +151,14 @@ def opensees_version() -> str:
 
 
 def run_opensees(b: Building, acc: np.ndarray, dt: float, friction: tuple,
-                 settings: Settings) -> OpenSeesRun:
-    """The building on its isolator under the ground acceleration acc (m/s^2, sampled at dt,
-    linear in between), the peaks read at every analysis step."""
+                 settings: Settings, radius: float | None = None) -> OpenSeesRun:
+    """The building on a flat slider (radius None) or a friction pendulum of that radius
+    under the ground acceleration acc (m/s^2, sampled at dt, linear in between), the peaks
+    read at every analysis step."""
     ops = _opensees()
     start = time.perf_counter()
     kinit = settings.kinit(rest_friction(friction), b.total_mass * G)
-    _build(ops, b, friction, kinit)
+    _build(ops, b, friction, kinit, radius)
     step = dt / settings.steps
     history, failed_at = _integrate(ops, b.n, acc, dt, settings.steps)
     peaks = {} if failed_at is not None else _peaks(*history)
@@ -165,7 +166,7 @@ def run_opensees(b: Building, acc: np.ndarray, dt: float, friction: tuple,
                        time.perf_counter() - start, failed_at)
 
 
-def _build(ops, b: Building, friction: tuple, kinit: float) -> None:
+def _build(ops, b: Building, friction: tuple, kinit: float, radius: float | None) -> None:
     """Nodes 0 (ground), 1 (base), 2.. (floors), all at the origin; horizontal DOFs free,
     the base's vertical DOF free on the bearing's axial spring and loaded by the weight."""
     ops.wipe()
@@ -183,7 +184,6 @@ def _build(ops, b: Building, friction: tuple, kinit: float) -> None:
     ops.uniaxialMaterial("Elastic", 1, weight / 1e-6)  # axial: 1 um under the weight
     ops.uniaxialMaterial("Elastic", 2, 1.0)            # rotation, fixed at both ends
     ops.frictionModel(friction[0], 1, *friction[1:])
-    radius = pendulum_radius(b)
     bearing = ("flatSliderBearing", 1, 0, 1, 1) if radius is None else \
         ("singleFPBearing", 1, 0, 1, 1, radius)
     # local x (axial) up, local y along the ground's motion
@@ -259,16 +259,17 @@ class Crosscheck:
     opensees: list[OpenSeesRun]
 
 
-def crosscheck(params: SimulationParams, settings: list[Settings]) -> Crosscheck:
-    """The case on the engine, then on OpenSees at each of the settings."""
+def crosscheck(params: SimulationParams, settings: str) -> Crosscheck:
+    """The case on the engine, then on OpenSees at each of the settings (parse_settings)."""
     params = params.validated()
     friction = friction_model(params)
+    chosen = parse_settings(settings)
     _opensees()  # refused before anything runs when it is missing
     simulate([params])  # loads (or compiles) the kernel, so the launch timed next is the run
     launches: list[LaunchReport] = []
     done = simulate([params], progress=launches.append)
     b, record = done.buildings[0], done.records[0]
     acc = record.acc * params.scale
-    runs = [run_opensees(b, acc, record.dt, friction, s) for s in settings]
+    runs = [run_opensees(b, acc, record.dt, friction, s, pendulum_radius(b)) for s in chosen]
     return Crosscheck(params, b, record, friction, done.table.iloc[0].to_dict(),
                       launches[0].seconds, runs)
