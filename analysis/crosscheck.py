@@ -187,7 +187,11 @@ def _build(ops, b: Building, friction: tuple, kinit: float, radius: float | None
     bearing = ("flatSliderBearing", 1, 0, 1, 1) if radius is None else \
         ("singleFPBearing", 1, 0, 1, 1, radius)
     # local x (axial) up, local y along the ground's motion
-    ops.element(*bearing, kinit, "-P", 1, "-Mz", 2, "-orient", 0, 1, 0, -1, 0, 0)
+    # The pendulum iterates on its normal force N (it takes the shear force's share qb u / R)
+    # to an absolute tolerance, 1e-8 N by default: below the round-off of kInit u at a fine
+    # kInit. A relative 1e-12 of the weight instead.
+    ops.element(*bearing, kinit, "-P", 1, "-Mz", 2, "-orient", 0, 1, 0, -1, 0, 0,
+                "-iter", 50, 1e-12 * weight)
     tag = 10
     links = [(i, i + 1, "Elastic", k) for i, k in enumerate(b.stiffnesses)]
     links += [(i, j, "Viscous", c) for i, j, c in dashpots(b)]
