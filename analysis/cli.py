@@ -28,15 +28,15 @@ from kernels.engine import ensure_taichi  # noqa: E402
 
 from . import crosscheck as xcheck  # noqa: E402
 from . import rerun_log  # noqa: E402
-from .buildings import G  # noqa: E402
+from .buildings import G, Building  # noqa: E402
 from .errors import InputError  # noqa: E402
 from .files import check_folder, check_not_inputs, write_csv  # noqa: E402
-from .motions.records import G_STANDARD, PLAUSIBLE_PGA_G, find_record  # noqa: E402
+from .motions.records import G_STANDARD, PLAUSIBLE_PGA_G, Record, find_record  # noqa: E402
 from .paper import reproduce as paper  # noqa: E402
 from .study import cli as cli_study  # noqa: E402
 from .runs import (  # noqa: E402
     BENCH_BUILDING, BENCH_DURATION, BENCH_RECORD, CASE_COLUMNS, PGA_LIMIT, LaunchReport,
-    SimulationParams, SingleRun, benchmark, blame, parse_cases, read_cases, run_single, simulate)
+    SimulationParams, benchmark, blame, parse_cases, read_cases, run_single, simulate)
 
 # (column, label, unit) of the single-run table
 PEAK_LINES = (
@@ -229,7 +229,7 @@ def _run_single(params: SimulationParams, history_path: str | None,
     if history_path is not None:
         check_folder(history_path)
     run = run_single(params, accept_high_pga)
-    print(_what_ran(run))
+    print(_what_ran(run.params, run.record, run.building, run.row["pga_g"]))
     for column, label, unit in PEAK_LINES:
         print(f"  {label:<42} {_value(run.row[column], unit)}".rstrip())
     if history_path is not None:
@@ -241,13 +241,13 @@ def _run_single(params: SimulationParams, history_path: str | None,
         print(f"Rerun recording -> {rerun_path} (open it with: stickslip view {rerun_path})")
 
 
-def _what_ran(run: SingleRun) -> str:
-    p, r, b = run.params, run.record, run.building
+def _what_ran(p: SimulationParams, r: Record, b: Building, pga_g: float) -> str:
+    """The case as it ran: building, record (and channel), its step, units and PGA, model."""
     record = " ".join(filter(None, (r.name, r.channel)))
     whole = ("" if r.whole_pga is None else
              f", whole record PGA {p.scale * r.record_pga / G_STANDARD:.6g} g")
     return (f"{b.name} ({_count_of(b.n, 'storey')}) on {record} (dt {r.dt:g} s, units {r.units} "
-            f"assumed, PGA {run.row['pga_g']:.6g} g at scale {p.scale:g}{whole}), "
+            f"assumed, PGA {pga_g:.6g} g at scale {p.scale:g}{whole}), "
             f"{r.duration:g} s, {_model_text(p)}")
 
 
@@ -415,17 +415,8 @@ def _screenshot(rrd, png, size: str = "1280x800") -> Path:
 def _crosscheck(args) -> None:
     params = SimulationParams(**{field: getattr(args, field) for field in CASE_COLUMNS})
     check = xcheck.crosscheck(params, args.settings)
-    b = check.building
-    print(_what_ran(check))
-    radius = xcheck.pendulum_radius(b)
-    bearing = "flatSliderBearing" if radius is None else f"singleFPBearing R={radius:g} m"
-    print(f"OpenSees {xcheck.opensees_version()}: {bearing}, frictionModel "
-          f"{xcheck.friction_text(check.friction)}, W = {b.total_mass * G:.6g} N, Newmark "
-          f"average acceleration, the engine's {100 * b.damping_ratio:g} % fixed-base modal "
-          "damping as dashpots")
-    for run in check.opensees:
-        print(f"  {run.settings.name}: kInit {run.kinit:.4g} N/m (stick displacement "
-              f"{run.settings.stick_disp:g} m), dt {run.dt:g} s ({run.steps} steps)")
+    print(_what_ran(check.params, check.record, check.building, check.row["pga_g"]))
+    _opensees_model_text(check)
     print(f"  {'':<44}{'stickslip':>12}" + "".join(f"{'OpenSees ' + r.settings.name:>24}"
                                                     for r in check.opensees))
     for column, label, unit in CROSSCHECK_LINES:
@@ -435,6 +426,21 @@ def _crosscheck(args) -> None:
               + "".join(f"{c:>24}" for c in cells))
     print(f"  {'time (s)':<44}{check.engine_seconds:>12.3g}"
           + "".join(f"{r.seconds:>24.3g}" for r in check.opensees))
+
+
+def _opensees_model_text(check: xcheck.Crosscheck) -> None:
+    """What OpenSees ran: bearing, friction, weight, integrator, damping, each setting."""
+    b = check.building
+    radius = xcheck.pendulum_radius(b)
+    bearing = "flatSliderBearing" if radius is None else f"singleFPBearing R={radius:g} m"
+    damping = (f", the engine's {100 * b.damping_ratio:g} % fixed-base modal damping as "
+               "dashpots") if b.n else ""
+    print(f"OpenSees {xcheck.opensees_version()}: {bearing}, frictionModel "
+          f"{xcheck.friction_text(check.friction)}, W = {b.total_mass * G:.6g} N, Newmark "
+          f"average acceleration{damping}")
+    for run in check.opensees:
+        print(f"  {run.settings.name}: kInit {run.kinit:.4g} N/m (stick displacement "
+              f"{run.settings.stick_disp:g} m), dt {run.dt:g} s ({run.steps} steps)")
 
 
 CROSSCHECK_LINES = PEAK_LINES[:5]  # the peaks and the residual base displacement
@@ -449,8 +455,8 @@ def _versus(run, column: str, engine: float) -> str:
     if run.failed_at is not None:
         return f"no convergence at {run.failed_at:.4g} s"
     value = run.peaks[column]
-    if math.isnan(value) or column == "base_disp_residual":  # signed, may be near 0: no %
-        return _number_or_na(value)
+    if math.isnan(value) or column == "base_disp_residual" or engine == 0:
+        return _number_or_na(value)  # the residual is signed and may be near 0: no %
     return f"{value:.4g} ({100 * (value - engine) / abs(engine):+.2f} %)"
 
 
