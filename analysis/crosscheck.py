@@ -170,7 +170,6 @@ def _build(ops, b: Building, friction: tuple, kinit: float, radius: float | None
     """Nodes 0 (ground), 1 (base), 2.. (floors), all at the origin; horizontal DOFs free,
     the base's vertical DOF free on the bearing's axial spring and loaded by the weight."""
     ops.wipe()
-    ops.logFile(os.devnull, "-noEcho")  # a failed Newton step is reported by us, once
     ops.model("basic", "-ndm", 2, "-ndf", 3)
     for node in range(b.n + 2):
         ops.node(node, 0.0, 0.0)
@@ -222,6 +221,7 @@ def _analysis(ops) -> None:
 def _integrate(ops, n: int, acc: np.ndarray, dt: float, per_sample: int):
     """Newmark steps over the record, per_sample of them per record step; a step Newton
     cannot close is retried as ten."""
+    ops.logFile(os.devnull, "-noEcho")  # a failed Newton step is reported by us, once
     ops.timeSeries("Path", 2, "-dt", dt, "-values", *acc.tolist())
     ops.pattern("UniformExcitation", 2, 1, "-accel", 2)
     _analysis(ops)
