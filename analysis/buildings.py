@@ -5,7 +5,7 @@ Floor displacements are relative to the base mat, lists bottom storey first, SI 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -191,3 +191,64 @@ def engine_systems(b: Building):
         return phase_systems(b.M_f, b.K_f, b.C_f, b.base_mass)
     except ValueError as exc:
         raise InputError(str(exc), source=b.name) from None
+
+
+def fundamental_period(b: Building) -> float:
+    """T_1 = 2 pi / omega_1 of the fixed-base building (nan without storeys)."""
+    return 2.0 * math.pi / b.modes()[0][0] if b.n else math.nan
+
+
+def base_ratio(b: Building) -> float:
+    """m_b over the storeys' total mass (nan without storeys)."""
+    return b.base_mass / sum(b.masses) if b.n else math.nan
+
+
+PERIOD_RTOL = 1e-12  # a building this close to the requested T is left as it is
+
+
+def family_member(base: Building, *, storeys: int | None = None, mass_factor: float = 1.0,
+                  base_mass_ratio: float | None = None, T: float | None = None,
+                  stiffness_factor: float = 1.0, damping_ratio: float | None = None) -> Building:
+    """A building of the family around `base`, the rules applied in this order:
+
+    storeys           a building whose storeys are all alike has its storey repeated (the
+                      paper's 4-storey and single-storey buildings); another count of a
+                      building whose storeys differ has no rule and is refused;
+    mass_factor       every storey mass times it;
+    base_mass_ratio   m_b = it x the storeys' total mass; left out, the base keeps its ratio
+                      to the storeys' total mass (so it follows storeys and mass_factor);
+    T                 every storey stiffness times (T_1 / T)^2, which makes the fixed-base
+                      fundamental period T (the eigenvalue problem is linear in K);
+    stiffness_factor  every storey stiffness times it, after T: T is the period of the
+                      nominal building, a factor f gives T / sqrt(f);
+    damping_ratio     in every fixed-base mode.
+    Left at their defaults, the rules return `base` itself, bit for bit."""
+    b, changed = base, []
+    if storeys is not None and storeys != base.n:
+        if base.n == 0 or len(set(base.masses)) > 1 or len(set(base.stiffnesses)) > 1:
+            raise InputError(f"storeys = {storeys!r}: {base.name} has no rule for another "
+                             "storey count (only a building whose storeys are all alike is "
+                             "repeated)", source=base.name)
+        ratio = base_ratio(base)
+        b = replace(b, masses=b.masses[:1] * storeys, stiffnesses=b.stiffnesses[:1] * storeys,
+                    base_mass=ratio * b.masses[0] * storeys)
+        changed.append(f"storeys={storeys}")
+    if mass_factor != 1.0:
+        ratio = base_ratio(b)
+        masses = tuple(m * mass_factor for m in b.masses)
+        b = replace(b, masses=masses, base_mass=ratio * sum(masses))
+        changed.append(f"mass_factor={mass_factor:g}")
+    if base_mass_ratio is not None and base_mass_ratio != base_ratio(b):
+        b = replace(b, base_mass=base_mass_ratio * sum(b.masses))
+        changed.append(f"base_mass_ratio={base_mass_ratio:g}")
+    if T is not None and abs(fundamental_period(b) / T - 1.0) > PERIOD_RTOL:
+        scale = (fundamental_period(b) / T) ** 2
+        b = replace(b, stiffnesses=tuple(k * scale for k in b.stiffnesses))
+        changed.append(f"T={T:g}")
+    if stiffness_factor != 1.0:
+        b = replace(b, stiffnesses=tuple(k * stiffness_factor for k in b.stiffnesses))
+        changed.append(f"stiffness_factor={stiffness_factor:g}")
+    if damping_ratio is not None and damping_ratio != b.damping_ratio:
+        b = replace(b, damping_ratio=damping_ratio)
+        changed.append(f"damping_ratio={damping_ratio:g}")
+    return replace(b, name=f"{base.name} [{', '.join(changed)}]") if changed else base

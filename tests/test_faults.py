@@ -127,7 +127,7 @@ def test_a_failed_start_leaves_no_claimed_folder(tmp_path, tiny, capsys, monkeyp
 
     def broken(*args):
         raise RuntimeError("the engine failed")
-    monkeypatch.setattr(study_run, "_simulate", broken)
+    monkeypatch.setattr(study_run, "launch", broken)
     (tmp_path / "empty").mkdir()
     for folder in (tmp_path / "out", tmp_path / "empty"):
         with pytest.raises(RuntimeError):
@@ -136,7 +136,7 @@ def test_a_failed_start_leaves_no_claimed_folder(tmp_path, tiny, capsys, monkeyp
 
     def interrupted(*args):
         raise KeyboardInterrupt
-    monkeypatch.setattr(study_run, "_simulate", interrupted)
+    monkeypatch.setattr(study_run, "launch", interrupted)
     refused(["study", tiny, "--out", tmp_path / "out"], capsys, "nothing is on disk", code=130)
     assert not (tmp_path / "out").exists()
 
@@ -216,20 +216,20 @@ def test_ctrl_c_in_a_study_keeps_the_launches_that_finished(tmp_path, tiny, caps
     """Launches of 2, 4, then 6: Ctrl-C in the third keeps the first two (6 simulations,
     written as a chunk of rows 0-5) and says so; --resume computes the other 6."""
     monkeypatch.setattr(study_run, "FIRST_LAUNCH", 2)
-    simulate, calls = study_run._simulate, []
+    simulate, calls = study_run.launch, []
 
     def third_interrupted(*args):
-        calls.append(len(args[3]))
+        calls.append(len(args[2]))
         if len(calls) == 3:
             raise KeyboardInterrupt
         return simulate(*args)
-    monkeypatch.setattr(study_run, "_simulate", third_interrupted)
+    monkeypatch.setattr(study_run, "launch", third_interrupted)
     out = tmp_path / "out"
     refused(["study", tiny, "--out", out], capsys, f"interrupted: 6 of {SIMS} simulations are "
             "on disk", "--resume", code=130)
     assert calls == [2, 4, 6]
     assert [p.name for p in (out / "chunks").iterdir()] == ["rows-00000000-00000006.parquet"]
-    monkeypatch.setattr(study_run, "_simulate", simulate)
+    monkeypatch.setattr(study_run, "launch", simulate)
     resumed = run_study(load_study(tiny), out, resume=True)
     assert (resumed.computed, resumed.resumed) == (6, 6)
 

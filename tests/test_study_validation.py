@@ -236,10 +236,8 @@ def test_study_report_refuses_a_study_of_fm1_alone(tmp_path, capsys, elcentro):
 # --- keys that were ignored ------------------------------------------------------------------
 
 IGNORED = {
-    "T with paper-4story": (('preset = "paper-4story"', 'preset = "paper-4story"\nT = 0.5'),
-                            ["T = 0.5 is only for preset = 'paper-sdof'"]),
-    "T with a building file": (('preset = "paper-4story"', 'file = "frame.toml"\nT = 0.5'),
-                               ["T = 0.5 is only for preset = 'paper-sdof'", "'frame.toml'"]),
+    "T with rigid-block": (('preset = "paper-4story"', 'preset = "rigid-block"\nT = 0.5'),
+                           ["[building]", "T = 0.5 does not apply", "has no storeys"]),
     "normalized without suites": (("duration = 4.0", "duration = 4.0\nnormalized = true"),
                                   ["[records]", "normalized = true applies to suites"]),
 }

@@ -4,6 +4,9 @@ summary      per model and level: the distribution of each peak
 ratios       per level and model: the paired ratios to FM1 (same record, level, friction sample)
 fragility    per model and limit state: lognormal fragility by maximum likelihood (Baker 2015)
 sensitivity  per model and level: Spearman rank correlation of each peak with each parameter
+
+Each is computed per sweep point: `keys`, the swept building parameters (study.sweep, [] for
+a study of one building), lead every grouping.
 """
 from __future__ import annotations
 
@@ -34,16 +37,17 @@ def _long(results: pd.DataFrame, keys: list[str], quantities) -> pd.DataFrame:
     return results.melt(id_vars=keys, value_vars=list(quantities), var_name="quantity")
 
 
-def summary(results: pd.DataFrame, quantities) -> pd.DataFrame:
-    long = _long(results, ["model", "level"], quantities)
-    out = long.groupby(["model", "level", "quantity"], sort=True)["value"].apply(distribution)
+def summary(results: pd.DataFrame, quantities, keys: list[str]) -> pd.DataFrame:
+    by = [*keys, "model", "level"]
+    long = _long(results, by, quantities)
+    out = long.groupby([*by, "quantity"], sort=True)["value"].apply(distribution)
     return out.unstack().reset_index()
 
 
-def paired_ratios(results: pd.DataFrame, quantities) -> pd.DataFrame:
-    """One row per (record, level, sample) and model other than FM1: peak / FM1's peak.
-    Where FM1's peak is 0 (the base never slid) the ratio is undefined (NaN)."""
-    wide = results.set_index(PAIR + ["model"])[list(quantities)].unstack("model")
+def paired_ratios(results: pd.DataFrame, quantities, keys: list[str]) -> pd.DataFrame:
+    """One row per (sweep point, record, level, sample) and model other than FM1: peak /
+    FM1's peak. Where FM1's peak is 0 (the base never slid) the ratio is undefined (NaN)."""
+    wide = results.set_index([*keys, *PAIR, "model"])[list(quantities)].unstack("model")
     base = wide.xs(BASELINE, axis=1, level="model").replace(0.0, np.nan)
     frames = []
     for model in results["model"].unique():
@@ -54,11 +58,12 @@ def paired_ratios(results: pd.DataFrame, quantities) -> pd.DataFrame:
     return pd.concat(frames, ignore_index=True)
 
 
-def ratios(results: pd.DataFrame, quantities) -> pd.DataFrame:
-    """Statistics of the paired ratios per level and model: the study's Tables 2-4."""
-    pairs = paired_ratios(results, quantities)
-    long = _long(pairs, ["level", "model"], quantities)
-    out = long.groupby(["level", "model", "quantity"])["value"].apply(_ratio_stats)
+def ratios(pairs: pd.DataFrame, quantities, keys: list[str]) -> pd.DataFrame:
+    """Statistics of the paired ratios (paired_ratios) per level and model: the study's
+    Tables 2-4."""
+    by = [*keys, "level", "model"]
+    long = _long(pairs, by, quantities)
+    out = long.groupby([*by, "quantity"])["value"].apply(_ratio_stats)
     return out.unstack().reset_index()
 
 
@@ -77,8 +82,8 @@ def exceedances(results: pd.DataFrame, study: Study) -> pd.DataFrame:
     frames = []
     for ls in study.limit_states:
         p = fr.exceedance(np.abs(results[ls.quantity].to_numpy()), ls.median, ls.beta)
-        frames.append(results[["model", "record", "level"]].assign(limit_state=ls.name,
-                                                                   exceed=p))
+        frames.append(results[[*study.sweep, "model", "record", "level"]].assign(
+            limit_state=ls.name, exceed=p))
     table = pd.concat(frames, ignore_index=True)
     # in the study's order, not alphabetical
     table["limit_state"] = pd.Categorical(table["limit_state"],
@@ -87,15 +92,18 @@ def exceedances(results: pd.DataFrame, study: Study) -> pd.DataFrame:
 
 
 def sensitivity(results: pd.DataFrame, study: Study) -> pd.DataFrame:
-    """Spearman's rho of each peak with each sampled (not fixed) friction parameter."""
+    """Spearman's rho of each peak with each sampled (not fixed) friction and building
+    parameter."""
     sampled = [k for k, d in study.friction.distributions.items() if d.kind != "fixed"]
+    sampled += list(study.family.sampled)
+    by = [*study.sweep, "model", "level"]
     rows = []
-    for (model, level), group in results.groupby(["model", "level"]):
+    for key, group in results.groupby(by):
         ranks = group[sampled + list(study.quantities)].rank()
         for q in study.quantities:
             for p in sampled:
-                rows.append({"model": model, "level": level, "quantity": q, "parameter": p,
+                rows.append({**dict(zip(by, key)), "quantity": q, "parameter": p,
                              "rho": ranks[q].corr(ranks[p]), "count": len(group)})
-    return pd.DataFrame(rows, columns=["model", "level", "quantity", "parameter", "rho", "count"])
+    return pd.DataFrame(rows, columns=[*by, "quantity", "parameter", "rho", "count"])
 
 

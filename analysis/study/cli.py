@@ -11,7 +11,7 @@ from .. import rerun_log
 from ..errors import InputError
 from ..files import check_folder, check_not_inputs, remove_stale
 from . import report as study_report
-from .config import Study, building_of, load_study
+from .config import Study, buildings_of, load_records, load_study
 from .run import (DEFAULT_CHUNK, OUR_FILES, ClusterLost, Interrupted, Progress, StudyRun,
                   chosen_runs, histories, load_results, run_study)
 
@@ -160,19 +160,24 @@ def _check_report_folder(out: Path) -> None:
 def _recording(study: Study, results, agg, path: str, sims: list[int] | None) -> Path:
     chosen = ({f"sim-{s}": s for s in sims} if sims else chosen_runs(study, results))
     runs_history = histories(study, results, list(chosen.values()))
-    building = building_of(study)
-    runs = [rerun_log.logged_run(id, _as_run(results.iloc[sim]), building, runs_history[sim])
-            for id, sim in chosen.items()]
+    buildings = buildings_of(study, load_records(study))
+    runs = []
+    for id, sim in chosen.items():
+        building = buildings[results["building"].iloc[sim]]
+        runs.append(rerun_log.logged_run(id, _as_run(results.iloc[sim], building), building,
+                                         runs_history[sim]))
     scatter = results[["model", "level", *study.quantities]].rename(columns={"level": "im"})
     view = rerun_log.StudyView(scatter, study_report.curves(study, agg))
     return rerun_log.write_recording(path, runs, study=view)
 
 
-def _as_run(row: pd.Series) -> pd.Series:
-    """A results row as a run's properties: the record by its name, as `stickslip run` logs
-    it (a property keeps one type across recordings), and its number in the study."""
+def _as_run(row: pd.Series, building) -> pd.Series:
+    """A results row as a run's properties: the record and the building by their names, as
+    `stickslip run` logs them (a property keeps one type across recordings), and their
+    numbers in the study."""
     run = row.drop("record_name").astype(object)
     run["record"], run["record_index"] = row["record_name"], row["record"]
+    run["building"], run["building_index"] = building.name, row["building"]
     return run
 
 

@@ -1,9 +1,9 @@
 """A study's chunks on a Dask cluster: `stickslip study --workers N` (a LocalCluster on this
 machine, loopback only) or `--scheduler ADDRESS` / `--scheduler-file FILE` (a running one).
 
-The client keeps the plan and writes the chunk files; a worker gets the building's phase
+The client keeps the plan and writes the chunk files; a worker gets the buildings' phase
 systems and the packed records once (scattered), then per chunk the Batch arrays of its plan
-rows (numpy), and sends back the peaks (numpy). The chunk files are those of an in-process run,
+rows and the building of each (numpy), and sends back the peaks (numpy). The chunk files are those of an in-process run,
 so --resume may continue with another backend.
 
 Taichi on a worker: ti.init and every launch on one thread of its own (the first launch must
@@ -25,12 +25,12 @@ from importlib import metadata
 from pathlib import Path
 
 import distributed
+import numpy as np
 
-from kernels.batch import Batch, run_batch
+from kernels.batch import Batch
 
-from ..buildings import G
 from ..errors import InputError
-from .run import ClusterLost, batch_of
+from .run import ClusterLost, batch_of, launch
 
 CONNECT_SECONDS = 5  # to reach the scheduler, and again for its first worker
 
@@ -95,7 +95,7 @@ class Chunks:
     def frames(self, parts: list, keep=None):
         """Each part of the plan with its peaks, in the order the chunks arrive (keep: for
         the in-process launches; a chunk on the cluster arrives whole or not at all)."""
-        futures = {self.client.submit(chunk_peaks, self._shared, batch_of(rows), pure=False): rows
+        futures = {self.client.submit(chunk_peaks, self._shared, *batch_of(rows), pure=False): rows
                    for rows in parts}
         try:
             for future in distributed.as_completed(futures):
@@ -175,7 +175,7 @@ _taichi: ThreadPoolExecutor | None = None  # this worker process's Taichi thread
 _taichi_lock = threading.Lock()
 
 
-def chunk_peaks(shared: tuple, batch: Batch) -> tuple[dict, float]:
+def chunk_peaks(shared: tuple, batch: Batch, building: np.ndarray) -> tuple[dict, float]:
     """A chunk's peaks and the seconds of its launch, on the worker's Taichi thread."""
     global _taichi
     with _taichi_lock:
@@ -183,7 +183,7 @@ def chunk_peaks(shared: tuple, batch: Batch) -> tuple[dict, float]:
             threads = distributed.get_worker().state.nthreads
             _taichi = ThreadPoolExecutor(1, thread_name_prefix="taichi")
             _taichi.submit(_init_taichi, threads).result()
-    return _taichi.submit(_launch, shared, batch).result()
+    return _taichi.submit(_launch, shared, batch, building).result()
 
 
 class TaichiCache(distributed.WorkerPlugin):
@@ -203,8 +203,8 @@ def _init_taichi(threads: int) -> None:
         ensure_taichi(threads=threads)
 
 
-def _launch(shared: tuple, batch: Batch) -> tuple[dict, float]:
+def _launch(shared: tuple, batch: Batch, building: np.ndarray) -> tuple[dict, float]:
     systems, packed = shared
     start = time.perf_counter()
-    peaks = run_batch(systems, packed, batch, g=G).peaks
+    peaks = launch(systems, packed, batch, building).peaks
     return peaks, time.perf_counter() - start

@@ -8,6 +8,7 @@ same rows.
 from __future__ import annotations
 
 import hashlib
+import io
 import json
 import math
 import os
@@ -17,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..buildings import Building, load_building
+from ..buildings import Building
 from ..errors import InputError, read_text
 from ..motions import intensity as im
 from ..motions.formats import UNIT_SPELLINGS, UNITS_HELP
@@ -25,6 +26,9 @@ from ..motions.records import G_STANDARD, Record, find_record, read_record, spli
 from ..motions.stochastic import RezaeianDK, generate
 from ..motions.suites import fema_p695
 from ..runs import FRICTION_BOUNDS, MODEL_PARAMETERS, PGA_LIMIT, blame, require_plausible
+from . import family
+from .family import Family
+from .risk import Hazard
 from .sampling import Distribution, sample
 from .toml_table import Table, load_toml, non_negative, one_of, positive
 
@@ -112,12 +116,12 @@ class LimitState:
 class Study:
     name: str
     source: str                            # the study file
-    building: str                          # a spec for load_building
-    storey_height: float | None
+    family: Family                         # the building and the family around it
     records: RecordSet
     intensity: Intensity
     friction: Friction
     limit_states: tuple[LimitState, ...]
+    hazard: Hazard | None = None           # the intensity's mean annual rate of exceedance
     text: str = field(default="", compare=False, repr=False)  # the file as it was read
 
     @property
@@ -126,12 +130,18 @@ class Study:
 
     @property
     def quantities(self) -> tuple[str, ...]:
-        return PEAKS + ((DRIFT_RATIO,) if self.storey_height else ())
+        return PEAKS + ((DRIFT_RATIO,) if self.family.has_storey_height else ())
+
+    @property
+    def sweep(self) -> list[str]:
+        """The swept building parameters: the keys, next to model and level, of every
+        aggregate (each sweep point is a study of its own)."""
+        return self.family.swept
 
 
 # --- reading the file ------------------------------------------------------------------------
 
-TOP_KEYS = ("name", "building", "records", "intensity", "friction", "limit_state")
+TOP_KEYS = ("name", "building", "records", "intensity", "friction", "limit_state", "hazard")
 
 
 def load_study(path) -> Study:
@@ -147,16 +157,17 @@ def parse_study(text: str, path: Path) -> Study:
     top = Table(load_toml(text, path), str(path), TOP_KEYS)
     name = top.get("name", str, path.stem)
     here = path.parent
-    building, height = _building(top.table("building", ("preset", "T", "file", "storey_height")),
-                                 here)
+    building = family.parse(top.table("building", family.KEYS), here)
     records = _records(top.table("records", ("suites", "normalized", "files", "dt", "units",
                                              "stochastic", "duration")))
     intensity = _intensity(top.table("intensity", ("measure", "levels", "period")))
     friction = _friction(top.table("friction", ("models", "sampling", "samples", "seed",
                                                 *PARAMETERS)))
     states = top.get("limit_state", list, [])
+    hazard = (_hazard(top.table("hazard", ("im", "rate", "file")), here, intensity)
+              if "hazard" in top.data else None)
     top.done()
-    study = Study(name, str(path), building, height, records, intensity, friction, (), text)
+    study = Study(name, str(path), building, records, intensity, friction, (), hazard, text)
     limit_states = []
     for i, s in enumerate(states, 1):
         ls = _limit_state(Table(s, f"{path}: [[limit_state]] {i}", ("name", "quantity",
@@ -175,7 +186,8 @@ def parse_study(text: str, path: Path) -> Study:
 def _simulations(study: Study, records: int) -> int:
     """The plan's size: every record at every level, each friction sample under each model."""
     f = study.friction
-    return records * len(study.intensity.levels) * f.samples * len(f.models)
+    return (len(study.family.points()) * records * len(study.intensity.levels) * f.samples
+            * len(f.models))
 
 
 def _require_memory(need: float, what: str, source: str, fewer: str) -> None:
@@ -217,36 +229,6 @@ def _bytes(n: float) -> str:
         if n >= size:
             return f"{n / size:.3g} {unit}"
     return f"{n / 1e3:.3g} kB"
-
-
-def _building(t: Table, here: Path) -> tuple[str, float | None]:
-    preset = t.get("preset", str, None)
-    file = t.get("file", str, None)
-    period = t.get("T", float, None, positive)
-    height = t.get("storey_height", float, None, positive)
-    t.done()
-    if (preset is None) == (file is None):
-        raise InputError("give either preset (paper-4story, paper-sdof with T) or file "
-                         "(a building TOML)", source=t.source)
-    if period is not None and preset != "paper-sdof":
-        raise InputError(f"T = {period!r} is only for preset = 'paper-sdof'; the periods of "
-                         f"{preset or file!r} follow from its masses and stiffnesses",
-                         source=t.source)
-    if file is not None:
-        spec = str(here / file)
-    elif preset == "paper-sdof":
-        if period is None:
-            raise InputError("preset = 'paper-sdof' needs T, the fixed-base period in s",
-                             source=t.source)
-        spec = f"paper-sdof:T={period:g}"
-    else:
-        spec = preset
-    try:
-        load_building(spec)
-    except InputError as exc:
-        raise InputError(f"{'file' if file else 'preset'} = {(file or preset)!r}: "
-                         f"{str(exc).split(': ', 1)[-1]}", source=t.source) from None
-    return spec, height
 
 
 def _records(t: Table) -> RecordSet:
@@ -375,8 +357,9 @@ def _limit_state(t: Table, study: Study) -> LimitState:
     """capacity: a number, or {median, beta} for a lognormal capacity."""
     name = t.get("name", str)
     quantity = t.get("quantity", str, check=one_of(*study.quantities))
-    if quantity in STOREY_PEAKS and building_of(study).n == 0:
-        raise t.error("quantity", f"is not defined for {study.building}, which has no storeys")
+    if quantity in STOREY_PEAKS and not study.family.has_storeys:
+        raise t.error("quantity", f"is not defined for {study.family.spec}, which has no "
+                      "storeys")
     if isinstance(t.data.get("capacity"), dict):
         c = t.table("capacity", ("median", "beta"))
         median, beta = c.get("median", float, check=positive), c.get("beta", float, 0.0,
@@ -431,17 +414,20 @@ def _record_files(here: Path, spec: str) -> list[Path]:
 
 
 def plan(study: Study, records: list[Record]) -> pd.DataFrame:
-    """One row per simulation, ordered record, level, sample, model (the models of one
-    sample side by side)."""
+    """One row per simulation, ordered sweep point, record, level, sample, model (the models
+    of one sample side by side), with the building each runs (family.COLUMNS). Every sweep
+    point draws the same samples: it is the study of that point alone, rows offset."""
     f = study.friction
     levels = study.intensity.levels
     n_r, n_l, n_s, n_m = len(records), len(levels), f.samples, len(f.models)
+    n_p = len(study.family.points())
     _require_plan_fits(study, n_r, f"{study.source} [records]")
-    draws = sample(f.distributions, n_r * n_l * n_s, f.sampling, f.seed)
+    draws = _draws(study, n_r * n_l * n_s)
+    _, buildings = family.buildings(study.family, draws)
     scale = np.array([[im.scale_factor(study.intensity.measure, r, level, study.intensity.period)
                        for level in levels] for r in records])
     _require_plausible_scaling(study, records, scale)
-    r, l, s, m = (a.ravel() for a in np.indices((n_r, n_l, n_s, n_m)))
+    p, r, l, s, m = (a.ravel() for a in np.indices((n_p, n_r, n_l, n_s, n_m)))
     draw = (r * n_l + l) * n_s + s
     table = pd.DataFrame({
         "sim": np.arange(len(r)), "record": r, "record_name": np.array([x.name for x in records])[r],
@@ -451,7 +437,24 @@ def plan(study: Study, records: list[Record]) -> pd.DataFrame:
         table[key] = draws[key].to_numpy()[draw]
     table["mu_s"] = np.where(table["model"] == BASELINE, table["mu_d"],
                              table["mu_d"] * table["mu_ratio"])
-    return table[list(PLAN_COLUMNS)]
+    at = p * len(draws) + draw
+    for key in family.COLUMNS:
+        table[key] = buildings[key].to_numpy()[at]
+    return table[list(PLAN_COLUMNS) + list(family.COLUMNS)]
+
+
+def _draws(study: Study, n: int) -> pd.DataFrame:
+    """The friction samples and, in the same hypercube, the building distributions' draws:
+    one row per record, level and friction sample."""
+    f = study.friction
+    family.check_count(study.family, n, f"{study.source} [building]")
+    return sample(f.distributions, n, f.sampling, f.seed, then=study.family.sampled)
+
+
+def buildings_of(study: Study, records: list[Record]) -> list[Building]:
+    """The study's buildings, as the plan's column building numbers them."""
+    n = len(records) * len(study.intensity.levels) * study.friction.samples
+    return family.buildings(study.family, _draws(study, n))[0]
 
 
 def _require_plausible_scaling(study: Study, records: list[Record], scale: np.ndarray) -> None:
@@ -469,8 +472,50 @@ def describe(study: Study) -> dict:
     d = asdict(study)
     del d["text"]  # the manifest keeps it apart, as the config to parse again
     d["friction"]["distributions"] = {k: str(v) for k, v in study.friction.distributions.items()}
+    d["family"]["values"] = {k: v if isinstance(v, (float, tuple)) else str(v)
+                             for k, v in study.family.values.items()}
     return json.loads(json.dumps(d, default=str))
 
 
-def building_of(study: Study) -> Building:
-    return load_building(study.building)
+def _hazard(t: Table, here: Path, intensity: Intensity) -> Hazard:
+    """[hazard]: im = [...] and rate = [...], or file = a CSV of columns im and rate."""
+    file = t.get("file", str, None)
+    if file is not None:
+        for key in ("im", "rate"):
+            if key in t.data:
+                raise t.error(key, "goes with points; give im and rate, or file, not both")
+        t.done()
+        source = str(here / file)
+        im_, rate = _hazard_file(here / file)
+    else:
+        im_, rate = t.numbers("im"), t.numbers("rate")
+        t.done()
+        source = "points"
+    if intensity.measure == "scale":
+        raise InputError("a hazard curve needs an intensity measure (pga, pgv or sa), not "
+                         "measure = 'scale'", source=t.source)
+    try:
+        return Hazard(tuple(im_), tuple(rate), source)
+    except InputError as exc:
+        raise InputError(str(exc), source=source if file else t.source) from None
+
+
+def _hazard_file(path: Path) -> tuple[list, list]:
+    if not path.is_file():
+        raise InputError("hazard file does not exist", source=str(path))
+    try:
+        curve = pd.read_csv(io.StringIO(read_text(path)))
+    except (ValueError, pd.errors.ParserError) as exc:
+        raise InputError(f"not a CSV table ({str(exc).splitlines()[0]})", source=str(path)) \
+            from None
+    if sorted(curve.columns) != ["im", "rate"]:
+        raise InputError(f"columns {list(curve.columns)!r}: a hazard file has the columns im "
+                         "and rate (the intensity, its mean annual rate of exceedance)",
+                         source=str(path))
+    for column in ("im", "rate"):
+        values = pd.to_numeric(curve[column], errors="coerce")
+        if values.isna().any():
+            row = int(np.flatnonzero(values.isna())[0]) + 1
+            raise InputError(f"row {row}, column {column}: {curve[column].iloc[row - 1]!r} is "
+                             "not a number", source=str(path))
+    return curve["im"].astype(float).tolist(), curve["rate"].astype(float).tolist()

@@ -201,41 +201,63 @@ def fit_table(table: pd.DataFrame, im: str, exceed: str, group: list[str], recor
     Every group is refitted on the same resampled record sets (one seeded generator, drawn
     once over all records), so the curves of different models are compared record for record.
     """
+    return fits_table(fit_replicates(table, im, exceed, group, record, n_boot, seed))
+
+
+def fits_table(fits: list[dict]) -> pd.DataFrame:
+    """fit_replicates' rows as fit_table's: the key's columns, then the fit's, no replicates."""
+    return pd.DataFrame([{**f["key"], **{k: v for k, v in f.items()
+                                         if k not in ("key", "boot", "jackknife")}}
+                         for f in fits])
+
+
+def fit_replicates(table: pd.DataFrame, im: str, exceed: str, group: list[str],
+                   record: str = "record", n_boot: int = 200, seed: int = 0) -> list[dict]:
+    """fit_table's rows as dicts, key (the group's values) apart, with the replicates behind
+    the intervals: boot (n_boot x 2: theta, beta of each resample, nan where it has no fit)
+    and jackknife (one row per group of records left out), each row of every group on the
+    same records, so that a statistic of two groups (a ratio) can be paired row by row."""
     records = np.sort(table[record].unique())
     levels = np.sort(table[im].unique())
     # How many times each record appears in each resample (rows: resamples).
     times_drawn = np.random.default_rng(seed).multinomial(
         len(records), np.full(len(records), 1 / len(records)), size=n_boot)
     every_cell = pd.MultiIndex.from_product([records, levels], names=[record, im])
-    rows = []
+    fits = []
     for key, sims in table.groupby(group, observed=True, sort=True):
         cells = (sims.groupby([record, im], observed=True)[exceed].agg(n="count", z="sum")
                  .reindex(every_cell, fill_value=0))
         n_rj = cells["n"].to_numpy(float).reshape(len(records), len(levels))
         z_rj = cells["z"].to_numpy(float).reshape(len(records), len(levels))
-        rows.append({**dict(zip(group, key)), **_fit_with_bootstrap(levels, n_rj, z_rj, times_drawn)})
-    return pd.DataFrame(rows)
+        fits.append({"key": dict(zip(group, key)),
+                     **_fit_with_bootstrap(levels, n_rj, z_rj, times_drawn)})
+    return fits
 
 
 def _fit_with_bootstrap(levels, n_rj, z_rj, times_drawn) -> dict:
-    """The fit to the per-record, per-level counts n_rj and z_rj, and its BCa intervals."""
+    """The fit to the per-record, per-level counts n_rj and z_rj, its BCa intervals and the
+    replicates behind them."""
     ln_x = np.log(levels.astype(float))
     n_j, z_j = n_rj.sum(axis=0), z_rj.sum(axis=0)
     theta, beta, note = _fit(ln_x, n_j, z_j)
     start = None if note else np.array([math.log(theta), math.log(beta)])  # refits start nearby
-    boot = _fits(ln_x, times_drawn @ n_rj, times_drawn @ z_rj, start)
+    replicates = _fits(ln_x, times_drawn @ n_rj, times_drawn @ z_rj, start)
+    boot = replicates[~np.isnan(replicates[:, 0])]
+    jackknife = np.full((0, 2), math.nan)
     if note or not len(boot):
         intervals = np.full((2, 2), math.nan)
     else:
         groups = _jackknife_groups(np.flatnonzero(n_rj.any(axis=1)))
         jackknife = _fits(ln_x, [n_j - n_rj[g].sum(axis=0) for g in groups],
                           [z_j - z_rj[g].sum(axis=0) for g in groups], start)
-        intervals = [bca_interval(boot[:, k], (theta, beta)[k], jackknife[:, k]) for k in range(2)]
+        fitted = jackknife[~np.isnan(jackknife[:, 0])]
+        intervals = [bca_interval(boot[:, k], (theta, beta)[k], fitted[:, k]) for k in range(2)]
     (theta_p05, theta_p95), (beta_p05, beta_p95) = intervals
     return {"theta": theta, "beta": beta, "theta_p05": theta_p05, "theta_p95": theta_p95,
             "beta_p05": beta_p05, "beta_p95": beta_p95, "boot_fits": len(boot),
             "n": int(n_j.sum()), "records": int(np.count_nonzero(n_rj.sum(axis=1))),
-            "levels": int(np.count_nonzero(n_j)), "note": note}
+            "levels": int(np.count_nonzero(n_j)), "note": note, "boot": replicates,
+            "jackknife": jackknife}
 
 
 JACKKNIFE_GROUPS = 50  # more records are left out in this many groups (the fits cost time)
@@ -248,9 +270,8 @@ def _jackknife_groups(records: np.ndarray) -> list[np.ndarray]:
 
 
 def _fits(ln_x, n_sets, z_sets, start) -> np.ndarray:
-    """(theta, beta) fitted to each row of stripe counts; the rows that have no fit are dropped."""
-    fits = np.array([_fit(ln_x, n, z, start)[:2] for n, z in zip(n_sets, z_sets)]).reshape(-1, 2)
-    return fits[~np.isnan(fits[:, 0])]
+    """(theta, beta) fitted to each row of stripe counts, nan where a row has no fit."""
+    return np.array([_fit(ln_x, n, z, start)[:2] for n, z in zip(n_sets, z_sets)]).reshape(-1, 2)
 
 
 def bca_interval(boot, estimate: float, jackknife, confidence: float = CONFIDENCE) -> np.ndarray:

@@ -12,9 +12,10 @@ from ..files import write_atomically, write_csv
 from ..pdf import COLOURS
 from . import aggregate
 from . import fragility as fr
+from . import risk as rk
 from .config import BASELINE, DRIFT_RATIO, MEASURES, Study
 
-FILES = ("summary", "ratios", "fragility", "sensitivity")
+FILES = ("summary", "ratios", "fragility", "sensitivity", "risk")  # risk: with a [hazard]
 LABELS = {"base_disp_max": "peak base displacement (m)",
           "top_disp_max": "peak top floor displacement rel. base (m)",
           "top_acc_max": "peak top floor absolute acceleration (m/s$^2$)",
@@ -31,20 +32,24 @@ class Aggregates:
     sensitivity: pd.DataFrame
     stripes: pd.DataFrame      # empirical exceedance fractions per model, limit state, level
     pairs: pd.DataFrame        # the paired ratios themselves, one row per pair and model
+    risk: pd.DataFrame         # per limit state, model (and sweep point): empty without hazard
 
 
 def aggregates(study: Study, results: pd.DataFrame) -> Aggregates:
-    q = study.quantities
+    q, keys = study.quantities, study.sweep
     ex = aggregate.exceedances(results, study) if study.limit_states else None
-    group = ["limit_state", "model"]
-    fragility = (fr.fit_table(ex, "level", "exceed", group, n_boot=N_BOOT,
-                              seed=study.friction.seed) if ex is not None else pd.DataFrame())
+    group = ["limit_state", "model", *keys]
+    fits = (fr.fit_replicates(ex, "level", "exceed", group, n_boot=N_BOOT,
+                              seed=study.friction.seed) if ex is not None else [])
+    fragility = fr.fits_table(fits)
     stripes = fr.stripe_counts(ex, "level", "exceed", group) if ex is not None else pd.DataFrame()
+    risk = (rk.table(study.hazard, fits, stripes, keys, BASELINE)
+            if study.hazard and fits else pd.DataFrame())
     if len(fragility):
-        fragility.insert(2, "measure", _im_label(study))
-    return Aggregates(aggregate.summary(results, q), aggregate.ratios(results, q), fragility,
-                      aggregate.sensitivity(results, study), stripes,
-                      aggregate.paired_ratios(results, q))
+        fragility.insert(2 + len(keys), "measure", _im_label(study))
+    pairs = aggregate.paired_ratios(results, q, keys)
+    return Aggregates(aggregate.summary(results, q, keys), aggregate.ratios(pairs, q, keys),
+                      fragility, aggregate.sensitivity(results, study), stripes, pairs, risk)
 
 
 def write(study: Study, manifest: dict, results: pd.DataFrame, agg: Aggregates,
@@ -52,6 +57,9 @@ def write(study: Study, manifest: dict, results: pd.DataFrame, agg: Aggregates,
     out = Path(out)
     paths = []
     for name in FILES:
+        if name == "risk" and not study.hazard:
+            (out / "risk.csv").unlink(missing_ok=True)  # of an earlier report with a hazard
+            continue
         paths.append(out / f"{name}.csv")
         write_csv(getattr(agg, name), paths[-1])
     paths.append(out / "report.pdf")
@@ -61,21 +69,61 @@ def write(study: Study, manifest: dict, results: pd.DataFrame, agg: Aggregates,
 
 
 def headline(study: Study, agg: Aggregates) -> list[str]:
-    """What the terminal shows at the end: the paired ratios at the highest level and the
-    fragility medians."""
+    """What the terminal shows at the end: the paired ratios at the highest level, the
+    fragility medians and, with a hazard curve, the mean annual frequencies; a line per
+    sweep point."""
     top = max(study.intensity.levels)
+    points = list(_points(study, agg))
     lines = [f"median paired ratio to {BASELINE} at the highest level ({_level(study, top)}):"]
-    r = agg.ratios[agg.ratios["level"] == top]
-    for model, rows in r.groupby("model"):
-        cells = [f"{q} {row['median']:.3f}" for q, row in rows.set_index("quantity").iterrows()
-                 if q in ("base_disp_max", "top_acc_max", "drift_max")]
-        lines.append(f"  {model}/{BASELINE}: " + ", ".join(cells))
-    for name, rows in (agg.fragility.groupby("limit_state", sort=False)
-                       if len(agg.fragility) else []):
-        cells = [f"{row['model']} {_fmt(row['theta'])} (beta {_fmt(row['beta'])})"
-                 for _, row in rows.iterrows()]
-        lines.append(f"fragility median, {name}: " + ", ".join(cells))
+    for point, sub in points:
+        r = sub.ratios[sub.ratios["level"] == top]
+        cells = [f"{model}/{BASELINE}: " + ", ".join(
+            f"{q} {row['median']:.3f}" for q, row in rows.set_index("quantity").iterrows()
+            if q in ("base_disp_max", "top_acc_max", "drift_max"))
+            for model, rows in r.groupby("model")]
+        lines += [f"  {point}{c}" for c in cells] if not point else [f"  {point}: "
+                                                                     + "; ".join(cells)]
+    for ls in study.limit_states if len(agg.fragility) else []:
+        lines += _per_point(f"fragility median, {ls.name}", [
+            (point, [f"{row['model']} {_fmt(row['theta'])} (beta {_fmt(row['beta'])})"
+                     for _, row in sub.fragility[sub.fragility["limit_state"] == ls.name]
+                     .iterrows()]) for point, sub in points])
+    for ls in study.limit_states if len(agg.risk) else []:
+        lines += _per_point(f"mean annual frequency of exceedance, {ls.name}", [
+            (point, [_risk_cell(row) for _, row in sub.risk[sub.risk["limit_state"] == ls.name]
+                     .iterrows()]) for point, sub in points])
     return lines
+
+
+def _per_point(title: str, cells: list[tuple[str, list[str]]]) -> list[str]:
+    """'title: cells' for a study of one building, else the title, then a line per point."""
+    if len(cells) == 1 and not cells[0][0]:
+        return [f"{title}: " + ", ".join(cells[0][1])]
+    return [f"{title}:"] + [f"  {point}: " + ", ".join(c) for point, c in cells]
+
+
+def _risk_cell(row) -> str:
+    if not np.isfinite(row["maf"]):
+        return f"{row['model']} n/a"
+    ratio = "" if row["model"] == BASELINE else f", x{_fmt(row['maf_ratio'])} {BASELINE}'s"
+    flag = ", extrapolated" if row["extrapolated"] else ""
+    return f"{row['model']} {row['maf']:.2e}/yr ({row['p50']:.1%} in {rk.YEARS} years{ratio}{flag})"
+
+
+def _points(study: Study, agg: Aggregates):
+    """(label, the aggregates of that point) for each sweep point: ('', agg) without a sweep."""
+    for point in study.family.points():
+        label = " ".join(f"{k}={v:g}" for k, v in point.items())
+        yield label, Aggregates(*(_at(getattr(agg, f), point)
+                                  for f in Aggregates.__dataclass_fields__))
+
+
+def _at(frame: pd.DataFrame, point: dict) -> pd.DataFrame:
+    """The rows of a sweep point (all rows of a frame without its columns)."""
+    for key, value in point.items():
+        if key in frame.columns:
+            frame = frame[frame[key] == value]
+    return frame
 
 
 def curves(study: Study, agg: Aggregates, points: int = 100) -> pd.DataFrame:
@@ -83,7 +131,8 @@ def curves(study: Study, agg: Aggregates, points: int = 100) -> pd.DataFrame:
     probability."""
     levels = np.asarray(study.intensity.levels)
     grid = np.linspace(levels.min() * 0.5, levels.max() * 1.2, points)
-    frames = [pd.DataFrame({"model": f["model"], "limit_state": f["limit_state"], "im": grid,
+    frames = [pd.DataFrame({"model": f["model"], "limit_state": f["limit_state"] + "".join(
+                                f" {k}={f[k]:g}" for k in study.sweep), "im": grid,
                             "probability": fr.curve(f["theta"], f["beta"], grid)})
               for _, f in agg.fragility.iterrows() if np.isfinite(f["theta"])]
     return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(
@@ -112,12 +161,18 @@ def _level(study: Study, level: float) -> str:
 
 def _pages(study: Study, manifest: dict, results: pd.DataFrame, agg: Aggregates):
     yield _title_page(study, manifest, results)
-    for start in range(0, len(study.limit_states), 4):
-        yield _fragility_page(study, agg, study.limit_states[start:start + 4])
-    yield _ratio_page(study, agg)
-    yield _scatter_page(study, results)
-    yield _sensitivity_page(study, agg)
-    yield from _table_pages(study, agg)
+    if study.sweep:
+        yield from _sweep_pages(study, agg)
+    if len(agg.risk):
+        yield from _risk_pages(study, agg)
+    for (where, sub), point in zip(_points(study, agg), study.family.points()):
+        where = f" [{where}]" if where else ""
+        for start in range(0, len(study.limit_states), 4):
+            yield _fragility_page(study, sub, study.limit_states[start:start + 4], where)
+        yield _ratio_page(study, sub, where)
+        yield _scatter_page(study, _at(results, point), where)
+        yield _sensitivity_page(study, sub, where)
+        yield from _table_pages(study, sub, where)
 
 
 def _title_page(study: Study, manifest: dict, results: pd.DataFrame):
@@ -129,8 +184,10 @@ def _title_page(study: Study, manifest: dict, results: pd.DataFrame):
         sources.append(f"{rs.stochastic.count} stochastic (Rezaeian & Der Kiureghian), seed "
                        f"{rs.stochastic.seed}: {rs.stochastic.model}")
     lines = [f"study         {study.name}  ({study.source})",
-             f"building      {study.building}"
-             + (f", storey height {study.storey_height:g} m" if study.storey_height else ""),
+             f"building      {study.family}",
+             f"              {results['building'].nunique():,} distinct buildings"
+             + (f", {len(study.family.points())} sweep points (each a study of its own)"
+                if study.sweep else ""),
              f"records       {len(records)}: " + "; ".join(sources),
              f"              {'whole records' if rs.duration is None else f'first {rs.duration:g} s'}",
              f"intensity     {_im_label(study)} at {', '.join(f'{x:g}' for x in i.levels)}",
@@ -142,6 +199,10 @@ def _title_page(study: Study, manifest: dict, results: pd.DataFrame):
         f"  {ls.name}: {ls.quantity} > {ls.median:g}"
         + (f" (lognormal capacity, beta {ls.beta:g})" if ls.beta else "")
         for ls in study.limit_states]
+    if study.hazard:
+        h = study.hazard
+        lines.append(f"hazard        {len(h.im)} points, {_im_label(study)} {h.im[0]:g} to "
+                     f"{h.im[-1]:g} ({h.source}), log-log interpolated, the ends extended")
     seconds = manifest.get("seconds")
     lines += ["", f"simulations   {len(results):,}"
               + (f" in {seconds:.1f} s (engine launches {manifest['engine_seconds']:.1f} s)"
@@ -155,11 +216,11 @@ def _title_page(study: Study, manifest: dict, results: pd.DataFrame):
     return pdf.text_page(f"stickslip study: {study.name}", lines)
 
 
-def _fragility_page(study: Study, agg: Aggregates, states):
+def _fragility_page(study: Study, agg: Aggregates, states, where: str):
     cols = min(len(states), 2)
     rows = (len(states) + 1) // 2
     fig, axes = pdf.figure("Fragility: lognormal MLE (Baker 2015). Points: fraction exceeding "
-                           "per stripe (90 % Wilson). Band: 90 % BCa bootstrap over records",
+                           f"per stripe (90 % Wilson). Band: 90 % BCa bootstrap over records{where}",
                            rows, cols)
     levels = np.asarray(study.intensity.levels)
     grid = np.linspace(levels.min() * 0.5, levels.max() * 1.2, 200)
@@ -194,15 +255,15 @@ def _fragility_page(study: Study, agg: Aggregates, states):
 
 def _shown(study: Study) -> list[str]:
     """The peaks the plots show."""
-    drift = DRIFT_RATIO if study.storey_height else "drift_max"
+    drift = DRIFT_RATIO if DRIFT_RATIO in study.quantities else "drift_max"
     return ["base_disp_max", "top_acc_max", drift]
 
 
-def _ratio_page(study: Study, agg: Aggregates):
+def _ratio_page(study: Study, agg: Aggregates, where: str):
     shown = _shown(study)
     models = [m for m in study.friction.models if m != BASELINE]
     fig, axes = pdf.figure(f"Paired ratios to {BASELINE} (same record, level and friction "
-                           "sample): distribution per level", 1, len(shown))
+                           f"sample): distribution per level{where}", 1, len(shown))
     levels = list(study.intensity.levels)
     width = 0.8 / max(len(models), 1)
     for ax, q in zip(axes.flat, shown):
@@ -230,11 +291,12 @@ def _finite(values: pd.Series) -> np.ndarray:
     return x[np.isfinite(x)]
 
 
-def _scatter_page(study: Study, results: pd.DataFrame):
+def _scatter_page(study: Study, results: pd.DataFrame, where: str):
     shown = _shown(study)[:2]
     models = list(study.friction.models)
     fig, axes = pdf.figure("Intensity-response: every simulation (points) and the median per "
-                           "level (line)", len(shown), len(models), sharey="row", sharex=True)
+                           f"level (line){where}", len(shown), len(models), sharey="row",
+                           sharex=True)
     rng = np.random.default_rng(0)  # jitter within a stripe, for legibility only
     levels = np.asarray(study.intensity.levels)
     spread = 0.15 * np.min(np.diff(levels)) if len(levels) > 1 else 0.05 * levels[0]
@@ -254,14 +316,14 @@ def _scatter_page(study: Study, results: pd.DataFrame):
     return fig
 
 
-def _sensitivity_page(study: Study, agg: Aggregates):
+def _sensitivity_page(study: Study, agg: Aggregates, where: str):
     shown = _shown(study)
     top = max(study.intensity.levels)
     s = agg.sensitivity[agg.sensitivity["level"] == top]
     params = list(dict.fromkeys(s["parameter"]))
     models = list(study.friction.models)
     fig, axes = pdf.figure(f"Sensitivity at the highest level ({_level(study, top)}): "
-                           "Spearman rank correlation of each peak with each sampled parameter",
+                           f"Spearman rank correlation of each peak with each sampled parameter{where}",
                            1, len(shown), sharey=True)
     width = 0.8 / len(models)
     for ax, q in zip(axes.flat, shown):
@@ -282,7 +344,88 @@ def _sensitivity_page(study: Study, agg: Aggregates):
     return fig
 
 
-def _table_pages(study: Study, agg: Aggregates):
+def _sweep_pages(study: Study, agg: Aggregates):
+    """For each swept parameter: the median paired ratio at the highest level (a plot per
+    peak, a line per model) and the fragility medians (a plot per limit state, a line per
+    model, the 90 % interval as a bar) against it; a line per value of the other sweeps."""
+    top = max(study.intensity.levels)
+    ratios = agg.ratios[agg.ratios["level"] == top]
+    shown = _shown(study)
+    for key in study.sweep:
+        others = [k for k in study.sweep if k != key]
+        panels = [("ratio", q) for q in shown] + [("fragility", ls) for ls in study.limit_states]
+        cols = 3
+        fig, axes = pdf.figure(f"Against {key}: median paired ratio to {BASELINE} at "
+                               f"{_level(study, top)} and fragility medians (90 % BCa)",
+                               (len(panels) + cols - 1) // cols, cols)
+        for ax, (kind, what) in zip(axes.flat, panels):
+            if kind == "ratio":
+                rows = ratios[ratios["quantity"] == what]
+                _lines(ax, rows, key, others, "median", None)
+                ax.axhline(1.0, color="k", lw=0.8)
+                ax.set(title=f"{LABELS[what]}: ratio", ylabel=f"median ratio to {BASELINE}")
+            else:
+                rows = agg.fragility[agg.fragility["limit_state"] == what.name]
+                _lines(ax, rows, key, others, "theta", ("theta_p05", "theta_p95"))
+                ax.set(title=f"{what.name}: fragility median", ylabel=_im_label(study))
+            ax.set_xlabel(key)
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=7)
+        for ax in list(axes.flat)[len(panels):]:
+            ax.axis("off")
+        fig.tight_layout(rect=(0, 0, 1, 0.95))
+        yield fig
+
+
+def _lines(ax, rows: pd.DataFrame, key: str, others: list[str], value: str, band) -> None:
+    """A line per model (and per value of the other sweeps) of rows[value] against key."""
+    styles = ["-", "--", ":", "-."]
+    groups = rows.groupby(["model", *others], sort=True) if len(rows) else []
+    for n, (group, line) in enumerate(groups):
+        group = group if isinstance(group, tuple) else (group,)
+        line = line.sort_values(key)
+        label = group[0] + "".join(f", {k}={v:g}" for k, v in zip(others, group[1:]))
+        style = styles[list(dict.fromkeys(rows[others].itertuples(index=False))).index(
+            tuple(group[1:])) % len(styles)] if others else "-"
+        yerr = None
+        if band:
+            yerr = np.clip([line[value] - line[band[0]], line[band[1]] - line[value]], 0, None)
+        ax.errorbar(line[key], line[value], yerr=yerr, color=COLOURS[group[0]], ls=style,
+                    marker="o", ms=3, capsize=2, lw=1, label=label)
+
+
+def _risk_pages(study: Study, agg: Aggregates):
+    """risk.csv as a table: the MAF from the fitted fragility (90 % BCa), from the stripes,
+    P in 50 years and the ratio to FM1's MAF, with the extrapolation flag."""
+    keys = study.sweep
+    head = (f"{'limit state':<24}{'model':<6}" + "".join(f"{k[:9]:>10}" for k in keys)
+            + f"{'MAF /yr':>10}{'90 % CI':>21}{'stripes':>10}{'P50':>7}{'x FM1':>7}"
+                f"{'90 % CI':>14}  above top")
+    lines = [head]
+    for _, r in agg.risk.iterrows():
+        lines.append(
+            f"{r['limit_state'][:23]:<24}{r['model']:<6}" + "".join(f"{r[k]:>10g}" for k in keys)
+            + f"{_fmt(r['maf']):>10}{'[' + _fmt(r['maf_p05']) + ', ' + _fmt(r['maf_p95']) + ']':>21}"
+            f"{_fmt(r['maf_stripes']):>10}{_pct(r['p50']):>7}{_fmt(r['maf_ratio']):>7}"
+            f"{'[' + _fmt(r['maf_ratio_p05']) + ', ' + _fmt(r['maf_ratio_p95']) + ']':>14}"
+            f"  {_pct(r['share_above_stripes'])}{' EXTRAPOLATED' if r['extrapolated'] else ''}")
+    lines += ["", f"MAF: the fitted lognormal fragility integrated over the hazard curve; "
+              "stripes: the same from the", "stripes' fractions (a check); P50: in 50 years; "
+              f"x FM1: the ratio to {BASELINE}'s MAF, paired over the fragility's", "record "
+              "resamples; above top: the share of the MAF from above the highest stripe, "
+              f"EXTRAPOLATED past {rk.EXTRAPOLATED:.0%}", "(there the fitted curve rests on no "
+              "stripe)."]
+    per_page = 40
+    for start in range(0, len(lines), per_page):
+        yield pdf.text_page(f"Risk: mean annual frequency of exceedance ({_im_label(study)}, "
+                            f"hazard {study.hazard.source})", lines[start:start + per_page])
+
+
+def _pct(x: float) -> str:
+    return "n/a" if not np.isfinite(x) else f"{x:.0%}" if x >= 0.01 else f"{x:.1%}"
+
+
+def _table_pages(study: Study, agg: Aggregates, where: str):
     shown = _shown(study)
     models = list(study.friction.models)
     lines = []
@@ -295,7 +438,7 @@ def _table_pages(study: Study, agg: Aggregates):
             lines.append("  " + f"{level:>8g}" + "".join(
                 f"{r['median']:>12.4g} ({r['dispersion']:.2f})" for _, r in cells.iterrows()))
         lines.append("")
-    yield pdf.text_page("Summary: peak responses", lines)
+    yield pdf.text_page(f"Summary: peak responses{where}", lines)
     lines = []
     ratio_models = [m for m in models if m != BASELINE]
     for q in shown:
@@ -309,7 +452,7 @@ def _table_pages(study: Study, agg: Aggregates):
                 f"{r['median']:>9.3f} [{r['p16']:.2f}-{r['p84']:.2f}] {r['above_1']:>5.0%}"
                 for _, r in cells.iterrows()))
         lines.append("")
-    yield pdf.text_page(f"Paired ratios to {BASELINE}", lines)
+    yield pdf.text_page(f"Paired ratios to {BASELINE}{where}", lines)
     if len(agg.fragility):
         lines = [f"{'limit state':<28}{'model':<7}{'median':>10}{'90 % CI':>20}{'beta':>7}"
                  f"{'90 % CI':>16}{'sims':>8}"]
@@ -319,4 +462,4 @@ def _table_pages(study: Study, agg: Aggregates):
                          f"{_fmt(f['beta']):>7}"
                          f"{'[' + _fmt(f['beta_p05']) + ', ' + _fmt(f['beta_p95']) + ']':>16}"
                          f"{f['n']:>8}" + (f"  {f['note']}" if f["note"] else ""))
-        yield pdf.text_page(f"Fragility parameters ({_im_label(study)})", lines)
+        yield pdf.text_page(f"Fragility parameters ({_im_label(study)}){where}", lines)

@@ -22,20 +22,20 @@ import time
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Sequence
 
 import numpy as np
 import pandas as pd
 
-from kernels.batch import Batch, PackedRecords, run_batch
+from kernels.batch import Batch, BatchResult, PackedRecords, run_batch
 from kernels.friction import MODELS
 
 from ..buildings import G, engine_systems
 from ..errors import InputError
 from ..files import remove_stale, write_atomically
 from ..motions.records import G_STANDARD
-from .config import (DRIFT_RATIO, PEAKS, Study, building_of, describe, load_records, parse_study,
-                    plan)
+from .config import (DRIFT_RATIO, PEAKS, Study, buildings_of, describe, load_records,
+                     parse_study, plan)
 
 DEFAULT_CHUNK = 20_000  # simulations per file on disk
 FIRST_LAUNCH = 1000     # simulations in a chunk's first launch, enough to keep the cores busy
@@ -162,7 +162,7 @@ class _Launches:
             while at < len(rows):
                 part = rows.iloc[at:at + self.size]
                 launched = time.perf_counter()
-                frames.append(_simulate(self.systems, self.packed, self.pga, part, self.study))
+                frames.append(self.frame(part, launch(self.systems, self.packed, *batch_of(part)).peaks))
                 took = time.perf_counter() - launched
                 self.seconds += took
                 at += len(part)
@@ -191,24 +191,38 @@ def _count_on_disk(chunks: Path) -> int:
 
 
 def _engine_inputs(study: Study, records: list) -> tuple:
-    """The building's phase systems and the packed records: what every launch shares (every
-    record has two samples at least: the reader and load_records' duration check see to it)."""
-    return (engine_systems(building_of(study)),
+    """The phase systems of every building of the study (the plan's column building numbers
+    them) and the packed records: what every launch shares (every record has two samples at
+    least: the reader and load_records' duration check see to it)."""
+    return ([engine_systems(b) for b in buildings_of(study, records)],
             PackedRecords.pack([(r.acc, r.dt) for r in records]))
 
 
-def batch_of(rows: pd.DataFrame) -> Batch:
-    """The engine's inputs of the plan rows."""
+def batch_of(rows: pd.DataFrame) -> tuple[Batch, np.ndarray]:
+    """The engine's inputs of the plan rows, and the building each runs."""
     col = lambda c: rows[c].to_numpy()  # noqa: E731
-    return Batch(model=np.array([MODELS[m] for m in col("model")], dtype=np.int32),
-                 mu_d=col("mu_d"), mu_s=col("mu_s"), v_s=col("v_s"), delta=col("delta"),
-                 record=col("record").astype(np.int32), scale=col("scale"))
+    return (Batch(model=np.array([MODELS[m] for m in col("model")], dtype=np.int32),
+                  mu_d=col("mu_d"), mu_s=col("mu_s"), v_s=col("v_s"), delta=col("delta"),
+                  record=col("record").astype(np.int32), scale=col("scale")),
+            col("building"))
 
 
-def _simulate(systems, packed: PackedRecords, pga: np.ndarray, rows: pd.DataFrame,
-              study: Study) -> pd.DataFrame:
-    """One launch: the plan rows with their peaks."""
-    return _frame(rows, run_batch(systems, packed, batch_of(rows), g=G).peaks, pga, study)
+def launch(systems: list, packed: PackedRecords, batch: Batch, building: np.ndarray,
+           history: Sequence[int] = ()) -> BatchResult:
+    """The engine on a batch whose simulations each run building[i] (an index into systems):
+    one launch per building among them, the peaks put back in the batch's order. The one
+    place a study calls the engine: an engine that takes a building per simulation makes it
+    a single launch."""
+    peaks, histories, logged = {}, {}, set(history)
+    for b in np.unique(building):
+        at = np.flatnonzero(building == b)
+        part = Batch(**{name: getattr(batch, name)[at] for name in Batch.__dataclass_fields__})
+        wanted = [j for j, i in enumerate(at) if i in logged]
+        done = run_batch(systems[b], packed, part, g=G, history=wanted)
+        for name, values in done.peaks.items():
+            peaks.setdefault(name, np.empty(len(batch), values.dtype))[at] = values
+        histories.update({int(at[j]): h for j, h in done.histories.items()})
+    return BatchResult(peaks, histories)
 
 
 def _frame(rows: pd.DataFrame, peaks: dict, pga: np.ndarray, study: Study) -> pd.DataFrame:
@@ -217,8 +231,8 @@ def _frame(rows: pd.DataFrame, peaks: dict, pga: np.ndarray, study: Study) -> pd
     frame["pga_g"] = rows["scale"].to_numpy() * pga[rows["record"].to_numpy()] / G_STANDARD
     for name in PEAKS + DIAGNOSTICS:
         frame[name] = peaks[name]
-    if study.storey_height:
-        frame[DRIFT_RATIO] = frame["drift_max"] / study.storey_height
+    if study.family.has_storey_height:
+        frame[DRIFT_RATIO] = frame["drift_max"] / frame["storey_height"]
     return frame
 
 
@@ -417,6 +431,5 @@ def histories(study: Study, results: pd.DataFrame, sims: list[int]) -> dict[int,
         raise InputError(f"sim {bad[0]} is not in this study (0-{len(results) - 1})",
                          source="--rerun-runs")
     systems, packed = _engine_inputs(study, load_records(study))
-    done = run_batch(systems, packed, batch_of(results.iloc[sims]), g=G,
-                     history=range(len(sims)))
+    done = launch(systems, packed, *batch_of(results.iloc[sims]), history=range(len(sims)))
     return {sim: done.histories[j] for j, sim in enumerate(sims)}

@@ -175,7 +175,8 @@ def _is_number(value) -> bool:
     return isinstance(value, numbers.Real) and not isinstance(value, bool)
 
 
-def sample(distributions: dict[str, Distribution], n: int, method: str, seed: int) -> pd.DataFrame:
+def sample(distributions: dict[str, Distribution], n: int, method: str, seed: int,
+           then: dict[str, Distribution] | None = None) -> pd.DataFrame:
     """n samples of every parameter, one column each in the order given, as a DataFrame.
 
     The uniforms behind all columns are drawn at once from numpy.random.default_rng(seed), so
@@ -183,12 +184,19 @@ def sample(distributions: dict[str, Distribution], n: int, method: str, seed: in
     its column of uniforms, so that fixing one parameter leaves the others' samples unchanged.
     'latin-hypercube' puts exactly one sample in each of the n equal-probability strata of
     every column, the strata of different columns paired by independent random permutations.
+    `then`: more columns of the same design (a study's building distributions), drawn from the
+    same generator after the first ones, so that adding them leaves those unchanged.
     """
     if method not in METHODS:
         raise InputError(f"method = {method!r} is not one of {', '.join(METHODS)}")
     if not isinstance(n, numbers.Integral) or isinstance(n, bool) or n < 1:
         raise InputError(f"n = {n!r} must be a positive whole number")
     rng = np.random.default_rng(seed)
+    blocks = [_block(d, n, method, rng) for d in (distributions, then or {})]
+    return pd.concat(blocks, axis=1)
+
+
+def _block(distributions: dict[str, Distribution], n: int, method: str, rng) -> pd.DataFrame:
     u = rng.random((n, len(distributions)))
     if method == "latin-hypercube":
         strata = np.argsort(rng.random((n, len(distributions))), axis=0)  # a permutation per column

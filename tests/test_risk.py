@@ -1,0 +1,89 @@
+"""The risk integral (analysis/study/risk.py) against closed forms.
+
+A lognormal fragility Phi(ln(x / theta) / beta) on a power-law hazard curve H(x) = k0 x^-k has
+the mean annual frequency of exceedance k0 exp(k^2 beta^2 / 2) theta^-k (Cornell et al. 2002:
+E[H(X)] for X lognormal); the share of it from above x_top, int_{x_top}^inf F |dH|, is
+integrated here by scipy's adaptive quadrature, independently of risk.py's fixed nodes.
+"""
+import math
+
+import numpy as np
+import pytest
+from scipy import integrate, special
+
+from analysis.errors import InputError
+from analysis.study import risk
+
+K0, K = 1e-4, 2.5  # H(x) = K0 x^-K: 1e-4 /yr at 1 g, a typical log slope
+
+
+def power_law(points=np.geomspace(0.01, 3.0, 9)) -> risk.Hazard:
+    return risk.Hazard(tuple(points), tuple(K0 * points ** -K))
+
+
+def closed_form(theta, beta, k0=K0, k=K):
+    return k0 * math.exp(k * k * beta * beta / 2) * theta ** -k
+
+
+@pytest.mark.parametrize("theta, beta", [(0.3, 0.2), (0.6, 0.5), (1.5, 0.8), (0.1, 1.2)])
+def test_maf_of_a_lognormal_fragility_on_a_power_law(theta, beta):
+    # 9 points from 0.01 to 3 g; the curve is a power law, so its interpolation and the
+    # extension beyond the points are exact, and only the quadrature errs: measured 1.6e-13
+    # relative at most; 1e-12 allowed.
+    got = float(risk.maf(power_law(), theta, beta))
+    assert got == pytest.approx(closed_form(theta, beta), rel=1e-12)
+
+
+def test_maf_broadcasts_over_replicates():
+    thetas, betas = np.array([0.3, 0.6, 1.5]), np.array([0.2, 0.5, 0.8])
+    got = risk.maf(power_law(), thetas, betas)
+    assert got == pytest.approx([closed_form(t, b) for t, b in zip(thetas, betas)], rel=1e-12)
+
+
+def test_hazard_interpolates_log_log_and_extends_its_ends():
+    h = risk.Hazard((0.1, 1.0), (1e-2, 1e-4))  # a slope of -2 in log-log
+    assert h([0.1, math.sqrt(0.1), 1.0]) == pytest.approx([1e-2, 1e-3, 1e-4], rel=1e-12)
+    assert h([0.01, 10.0]) == pytest.approx([1.0, 1e-6], rel=1e-12)  # the power law goes on
+    assert h([np.inf])[0] == 0.0
+
+
+def test_share_above_the_highest_stripe():
+    theta, beta, top = 0.6, 0.5, 0.8
+    F = lambda x: special.ndtr(math.log(x / theta) / beta)  # noqa: E731
+    dH = lambda x: K * K0 * x ** (-K - 1)  # noqa: E731  |dH/dx|
+    above = integrate.quad(lambda x: F(x) * dH(x), top, np.inf, epsabs=0, epsrel=1e-12)[0]
+    # measured 1.3e-6 relative (the trapezoid rule from z_top on); 5e-6 allowed
+    got = risk.share_above(power_law(), theta, beta, top)
+    assert got == pytest.approx(above / closed_form(theta, beta), rel=5e-6)
+
+
+def test_maf_from_stripes_approaches_the_integral():
+    # Stripes of the exact fractions, finer and finer: the midpoint sum converges to the
+    # integral (measured 2.3 % off with 8 stripes per decade over 0.05-10 g, 0.032 % with
+    # 64: second order in the spacing, 71 times closer for 8 times finer)
+    theta, beta = 0.6, 0.5
+    exact = closed_form(theta, beta)
+    errors = []
+    for per_decade in (8, 64):
+        levels = np.geomspace(0.05, 10.0, int(per_decade * math.log10(200)) + 1)
+        fractions = special.ndtr(np.log(levels / theta) / beta)
+        errors.append(abs(risk.maf_from_stripes(power_law(), levels, fractions) / exact - 1))
+    assert errors[1] < errors[0] / 30 and errors[1] < 1e-3
+
+
+def test_probability_in_fifty_years():
+    assert risk.in_years(1 / 475) == pytest.approx(0.1, abs=1e-3)   # the 10 %-in-50-years rate
+    assert risk.in_years(1 / 2475) == pytest.approx(0.02, abs=1e-4)
+
+
+@pytest.mark.parametrize("im, rate, fragment", [
+    ((0.1,), (1e-2,), "needs two points"),
+    ((0.1, 0.1), (1e-2, 1e-3), "im[1] = 0.1 must be above im[0] = 0.1"),
+    ((0.1, 0.2), (1e-2, 1e-2), "rate[1] = 0.01 must be below rate[0] = 0.01"),
+    ((0.0, 0.2), (1e-2, 1e-3), "im[0] = 0.0 must be a positive number"),
+    ((0.1, 0.2), (1e-2, -1.0), "rate[1] = -1.0 must be a positive number"),
+    ((0.1, 0.2, 0.3), (1e-2, 1e-3), "im has 3 values but rate has 2"),
+])
+def test_bad_hazard_curves_are_refused(im, rate, fragment):
+    with pytest.raises(InputError, match=__import__("re").escape(fragment)):
+        risk.Hazard(im, rate)
