@@ -19,8 +19,9 @@ EXAMPLES = sorted((Path(__file__).resolve().parent.parent / "examples").glob("*.
 
 
 def shortened(text: str) -> str:
-    """The example with 2 friction samples, its first and last level, the first 4 s of each
-    record and at most 2 stochastic records; every other key as the example has it."""
+    """The example with 2 friction samples, its first and last level (and sweep values), the
+    first 4 s of each record and at most 2 stochastic records; every other key as the example
+    has it."""
     lines, table = [], ""
     for line in text.splitlines():
         key = line.split("=")[0].strip()
@@ -32,9 +33,9 @@ def shortened(text: str) -> str:
             line = "samples = 2"
         elif key == "count":
             line = "count = 2"
-        elif key == "levels":
-            levels = tomllib.loads(line)["levels"]
-            line = f"levels = [{levels[0]}, {levels[-1]}]"
+        elif key == "levels" or (table == "building" and "= [" in line):
+            values = tomllib.loads(line)[key]
+            line = f"{key} = [{values[0]}, {values[-1]}]"
         lines.append(line)
         if line.strip() == "[records]":
             lines.append(f"duration = {SECONDS}")
@@ -42,7 +43,7 @@ def shortened(text: str) -> str:
 
 
 def test_there_are_examples():
-    assert {p.name for p in EXAMPLES} >= {"demo.toml", "stochastic.toml"}
+    assert {p.name for p in EXAMPLES} >= {"demo.toml", "stochastic.toml", "family.toml"}
 
 
 @pytest.mark.parametrize("example", EXAMPLES, ids=[p.name for p in EXAMPLES])
@@ -56,9 +57,10 @@ def test_example_parses_and_runs_in_a_short_form(example, tmp_path, capsys):
     assert main(["study", str(path), "--out", str(out)]) == 0
     assert "files ->" in capsys.readouterr().out
     results = pd.read_parquet(out / "results.parquet")
-    models = len(full.friction.models)
+    models, points = len(full.friction.models), len(short.family.points())
     assert short.records.duration == SECONDS and all(r.duration <= SECONDS for r in records)
-    assert len(results) == len(records) * 2 * 2 * models
+    assert len(results) == points * len(records) * 2 * 2 * models
     fragility = pd.read_csv(out / "fragility.csv")
-    assert len(fragility) == len(full.limit_states) * models
+    assert len(fragility) == points * len(full.limit_states) * models
+    assert (out / "risk.csv").is_file() == (full.hazard is not None)
     assert (out / "report.pdf").stat().st_size > 0

@@ -13,7 +13,7 @@ from analysis.buildings import family_member, fundamental_period, paper_4story, 
 from analysis.cli import main
 from analysis.errors import InputError
 from analysis.study.config import buildings_of, load_records, parse_study, plan
-from analysis.study.sampling import Distribution, sample
+from analysis.study.sampling import sample
 
 STUDY = """
 name = "family"
@@ -87,8 +87,7 @@ def test_mass_factor_and_base_mass_ratio():
 
 
 def test_defaults_return_the_base_building_itself():
-    assert family_member(paper_4story(), storeys=4, damping_ratio=0.05) is paper_4story() or \
-        family_member(paper_4story(), storeys=4, damping_ratio=0.05) == paper_4story()
+    assert family_member(paper_4story(), storeys=4, damping_ratio=0.05) == paper_4story()
     assert family_member(paper_sdof(0.5), T=0.5) == paper_sdof(0.5)
 
 
@@ -124,7 +123,6 @@ def test_sampled_stiffness_reaches_its_marginal(tmp_path):
     """A lognormal stiffness_factor (cov 0.1, as regional studies take storey stiffness):
     the plan's draws fill every stratum of the Latin hypercube once, each building's
     stiffness is the factor times the nominal one, and its period follows."""
-    dist = {"dist": "lognormal", "median": 1.0, "cov": 0.1}
     text = STUDY.replace("T = 0.5", "T = 0.5\nstiffness_factor = "
                          "{ dist = \"lognormal\", median = 1.0, cov = 0.1 }")
     text = text.replace("samples = 4", "samples = 40")
@@ -134,10 +132,10 @@ def test_sampled_stiffness_reaches_its_marginal(tmp_path):
     draws = table[table["model"] == "FM1"]
     factor = draws["stiffness_factor"].to_numpy()
     n = len(factor)
-    u = Distribution.from_table(dist, "test").cdf(factor) if hasattr(Distribution, "cdf") else \
-        stats.lognorm(s=math.sqrt(math.log1p(0.01)), scale=1.0).cdf(factor)
+    marginal = stats.lognorm(s=math.sqrt(math.log1p(0.1 ** 2)), scale=1.0)  # median 1, cov 0.1
+    u = marginal.cdf(factor)
     assert sorted(np.floor(u * n).astype(int)) == list(range(n))  # one draw per stratum
-    assert stats.kstest(factor, stats.lognorm(s=math.sqrt(math.log1p(0.01))).cdf).pvalue > 0.01
+    assert factor.std() / factor.mean() == pytest.approx(0.1, rel=0.05)
     buildings = buildings_of(study, records)
     k = np.array([buildings[i].stiffnesses[0] for i in draws["building"]])
     assert k / paper_sdof(0.5).stiffnesses[0] == pytest.approx(factor, rel=1e-14)
@@ -219,8 +217,6 @@ REFUSED = {
     "storeys of rigid-block": ('preset = "paper-sdof"\nT = 0.5', 'preset = "rigid-block"\n'
                                'storeys = 2', "storeys = 2 does not apply: rigid-block:m=1000 "
                                "has no storeys"),
-    "too many buildings": ("samples = 4", "samples = 400\n[building.stiffness_factor]",
-                           None),
     "hazard rising": ("rate = [0.05, 0.02,", "rate = [0.05, 0.06,",
                       "[hazard]: rate[1] = 0.06 must be below rate[0] = 0.05"),
     "hazard with scale": ('measure = "pga"', 'measure = "scale"',
@@ -230,9 +226,7 @@ REFUSED = {
 }
 
 
-@pytest.mark.parametrize("old, new, fragment", [v for k, v in REFUSED.items()
-                                                if k != "too many buildings"],
-                         ids=[k for k in REFUSED if k != "too many buildings"])
+@pytest.mark.parametrize("old, new, fragment", REFUSED.values(), ids=REFUSED)
 def test_bad_building_and_hazard_keys_are_refused(tmp_path, old, new, fragment):
     assert old in STUDY
     with pytest.raises(InputError, match=re.escape(fragment)):
@@ -241,11 +235,11 @@ def test_bad_building_and_hazard_keys_are_refused(tmp_path, old, new, fragment):
 
 def test_building_distributions_past_the_launch_limit_are_refused(tmp_path):
     text = STUDY.replace("T = 0.5", 'T = 0.5\nstiffness_factor = { dist = "lognormal", '
-                         'median = 1.0, cov = 0.1 }').replace("samples = 4", "samples = 400")
+                         'median = 1.0, cov = 0.1 }').replace("samples = 4", "samples = 1200")
     study = study_of(tmp_path, text)
     with pytest.raises(InputError, match=re.escape(
             "[building]: stiffness_factor: a building distribution draws a building per "
-            "record, level and friction sample, 7,200 here")):
+            "record, level and friction sample, 21,600 here")):
         plan(study, load_records(study))
 
 

@@ -37,9 +37,11 @@ STOREY_RULES = ("T", "storeys", "damping_ratio", "stiffness_factor", "mass_facto
 # fundamental period as simulated, after stiffness_factor).
 COLUMNS = ("building", "storeys", "T", "period", "damping_ratio", "stiffness_factor",
            "mass_factor", "base_mass_ratio", "storey_height")
-# Until the engine takes a building per simulation, each distinct building is its own launch:
-# distributions are run so up to this many buildings (measured: README, building families).
-MAX_BUILDINGS = 2000
+# Until the engine takes a building per simulation, each distinct building is its own launch.
+# Measured on 2 cores (4 storeys, 1 200 buildings of 3 simulations each): 0.7 ms to make each
+# building's phase systems and 0.3 ms of launch overhead each, so 20 000 buildings add about
+# 20 s to a study; more are refused rather than run slowly.
+MAX_BUILDINGS = 20_000
 SDOF = "paper-sdof"  # the preset whose T is its parameter
 
 Value = float | tuple | Distribution  # fixed, a sweep, a distribution
