@@ -239,7 +239,7 @@ def test_building_distributions_past_the_launch_limit_are_refused(tmp_path):
     study = study_of(tmp_path, text)
     with pytest.raises(InputError, match=re.escape(
             "[building]: stiffness_factor: a building distribution draws a building per "
-            "record, level and friction sample, 21,600 here")):
+            "record, level, friction sample and sweep point, 21,600 here")):
         plan(study, load_records(study))
 
 

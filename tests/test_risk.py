@@ -17,7 +17,9 @@ from analysis.study import risk
 K0, K = 1e-4, 2.5  # H(x) = K0 x^-K: 1e-4 /yr at 1 g, a typical log slope
 
 
-def power_law(points=np.geomspace(0.01, 3.0, 9)) -> risk.Hazard:
+def power_law(points=np.geomspace(1e-6, 3.0, 9)) -> risk.Hazard:
+    """Down to 1e-6 g, so that the rate held below the first point leaves out about 1e-11 of
+    the closed form at most (of the fragilities below)."""
     return risk.Hazard(tuple(points), tuple(K0 * points ** -K))
 
 
@@ -27,24 +29,37 @@ def closed_form(theta, beta, k0=K0, k=K):
 
 @pytest.mark.parametrize("theta, beta", [(0.3, 0.2), (0.6, 0.5), (1.5, 0.8), (0.1, 1.2)])
 def test_maf_of_a_lognormal_fragility_on_a_power_law(theta, beta):
-    # 9 points from 0.01 to 3 g; the curve is a power law, so its interpolation and the
-    # extension beyond the points are exact, and only the quadrature errs: measured 1.6e-13
-    # relative at most; 1e-12 allowed.
+    # 9 points from 1e-6 to 3 g; the curve is a power law, so its interpolation and the
+    # extension beyond the last point are exact; the quadrature and the rate held below
+    # 1e-6 g err: measured 6.4e-12 relative at most (theta 0.1, beta 1.2); 5e-11 allowed.
     got = float(risk.maf(power_law(), theta, beta))
-    assert got == pytest.approx(closed_form(theta, beta), rel=1e-12)
+    assert got == pytest.approx(closed_form(theta, beta), rel=5e-11)
 
 
 def test_maf_broadcasts_over_replicates():
     thetas, betas = np.array([0.3, 0.6, 1.5]), np.array([0.2, 0.5, 0.8])
     got = risk.maf(power_law(), thetas, betas)
-    assert got == pytest.approx([closed_form(t, b) for t, b in zip(thetas, betas)], rel=1e-12)
+    assert got == pytest.approx([closed_form(t, b) for t, b in zip(thetas, betas)], rel=5e-11)
 
 
-def test_hazard_interpolates_log_log_and_extends_its_ends():
+def test_hazard_interpolates_log_log_and_holds_or_extends_its_ends():
     h = risk.Hazard((0.1, 1.0), (1e-2, 1e-4))  # a slope of -2 in log-log
     assert h([0.1, math.sqrt(0.1), 1.0]) == pytest.approx([1e-2, 1e-3, 1e-4], rel=1e-12)
-    assert h([0.01, 10.0]) == pytest.approx([1.0, 1e-6], rel=1e-12)  # the power law goes on
+    assert h([10.0])[0] == pytest.approx(1e-6, rel=1e-12)  # the power law goes on
+    assert h([0.01, 0.0])[0] == h([0.0])[0] == 1e-2       # the first rate is held below
     assert h([np.inf])[0] == 0.0
+
+
+def test_motions_below_the_curve_are_not_counted():
+    # held below its first point x_1, the curve has dH = 0 there: MAF = int_{x_1}^inf F |dH|,
+    # at most H(x_1) however much of the fragility lies below x_1
+    theta, beta, x1 = 0.05, 1.0, 0.1
+    F = lambda x: special.ndtr(math.log(x / theta) / beta)  # noqa: E731
+    dH = lambda x: K * K0 * x ** (-K - 1)  # noqa: E731
+    exact = integrate.quad(lambda x: F(x) * dH(x), x1, np.inf, epsrel=1e-12)[0]
+    # measured 7.7e-7 relative (the kink at x_1 between the quadrature's nodes); 5e-6 allowed
+    got = float(risk.maf(power_law(np.geomspace(x1, 3.0, 5)), theta, beta))
+    assert got == pytest.approx(exact, rel=5e-6) and got < K0 * x1 ** -K
 
 
 def test_share_above_the_highest_stripe():

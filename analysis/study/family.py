@@ -216,7 +216,8 @@ def check_count(family: Family, draws: int, source: str) -> None:
     count = draws * len(family.points())
     if count > MAX_BUILDINGS:
         raise InputError(f"{', '.join(engine_sampled)}: a building distribution draws a building "
-                         f"per record, level and friction sample, {count:,} here, and each "
+                         f"per record, level, friction sample and sweep point, {count:,} here, "
+                         "and each "
                          f"runs as a launch of its own until the engine takes a building per "
                          f"simulation; at most {MAX_BUILDINGS:,} run so: give fewer samples, "
                          "levels or records, or sweep the parameter instead", source=source)

@@ -89,7 +89,8 @@ def headline(study: Study, agg: Aggregates) -> list[str]:
                      for _, row in sub.fragility[sub.fragility["limit_state"] == ls.name]
                      .iterrows()]) for point, sub in points])
     for ls in study.limit_states if len(agg.risk) else []:
-        lines += _per_point(f"mean annual frequency of exceedance, {ls.name}", [
+        lines += _per_point(f"mean annual frequency of exceedance, {ls.name} (per year; P50: "
+                            f"in {rk.YEARS} years; xN: {BASELINE}'s times N; *: extrapolated)", [
             (point, [_risk_cell(row) for _, row in sub.risk[sub.risk["limit_state"] == ls.name]
                      .iterrows()]) for point, sub in points])
     return lines
@@ -105,9 +106,9 @@ def _per_point(title: str, cells: list[tuple[str, list[str]]]) -> list[str]:
 def _risk_cell(row) -> str:
     if not np.isfinite(row["maf"]):
         return f"{row['model']} n/a"
-    ratio = "" if row["model"] == BASELINE else f", x{_fmt(row['maf_ratio'])} {BASELINE}'s"
-    flag = ", extrapolated" if row["extrapolated"] else ""
-    return f"{row['model']} {row['maf']:.2e}/yr ({row['p50']:.1%} in {rk.YEARS} years{ratio}{flag})"
+    what = (f"P50 {_pct(row['p50'])}" if row["model"] == BASELINE
+            else f"x{_fmt(row['maf_ratio'])}")
+    return f"{row['model']} {row['maf']:.2e} ({what}){'*' if row['extrapolated'] else ''}"
 
 
 def _points(study: Study, agg: Aggregates):
@@ -185,7 +186,8 @@ def _title_page(study: Study, manifest: dict, results: pd.DataFrame):
                        f"{rs.stochastic.seed}: {rs.stochastic.model}")
     lines = [f"study         {study.name}  ({study.source})",
              f"building      {study.family}",
-             f"              {results['building'].nunique():,} distinct buildings"
+             f"              {results.get('building', pd.Series([0])).nunique():,} distinct "
+             "buildings"  # (a run before building families has no column: one)
              + (f", {len(study.family.points())} sweep points (each a study of its own)"
                 if study.sweep else ""),
              f"records       {len(records)}: " + "; ".join(sources),
@@ -400,7 +402,7 @@ def _risk_pages(study: Study, agg: Aggregates):
     keys = study.sweep
     head = (f"{'limit state':<24}{'model':<6}" + "".join(f"{k[:9]:>10}" for k in keys)
             + f"{'MAF /yr':>10}{'90 % CI':>21}{'stripes':>10}{'P50':>7}{'x FM1':>7}"
-                f"{'90 % CI':>14}  above top")
+                f"{'90 % CI':>14}  outside")
     lines = [head]
     for _, r in agg.risk.iterrows():
         lines.append(
@@ -408,13 +410,14 @@ def _risk_pages(study: Study, agg: Aggregates):
             + f"{_fmt(r['maf']):>10}{'[' + _fmt(r['maf_p05']) + ', ' + _fmt(r['maf_p95']) + ']':>21}"
             f"{_fmt(r['maf_stripes']):>10}{_pct(r['p50']):>7}{_fmt(r['maf_ratio']):>7}"
             f"{'[' + _fmt(r['maf_ratio_p05']) + ', ' + _fmt(r['maf_ratio_p95']) + ']':>14}"
-            f"  {_pct(r['share_above_stripes'])}{' EXTRAPOLATED' if r['extrapolated'] else ''}")
+            f"  {_pct(r['share_above_stripes'])} + {_pct(r['share_below_stripes'])}"
+            f"{' EXTRAPOLATED' if r['extrapolated'] else ''}")
     lines += ["", f"MAF: the fitted lognormal fragility integrated over the hazard curve; "
               "stripes: the same from the", "stripes' fractions (a check); P50: in 50 years; "
               f"x FM1: the ratio to {BASELINE}'s MAF, paired over the fragility's", "record "
-              "resamples; above top: the share of the MAF from above the highest stripe, "
-              f"EXTRAPOLATED past {rk.EXTRAPOLATED:.0%}", "(there the fitted curve rests on no "
-              "stripe)."]
+              "resamples; outside: the shares of the MAF from above the highest stripe and "
+              "from", f"below the lowest, where the fitted curve rests on no stripe: "
+              f"EXTRAPOLATED past {rk.EXTRAPOLATED:.0%} together."]
     per_page = 40
     for start in range(0, len(lines), per_page):
         yield pdf.text_page(f"Risk: mean annual frequency of exceedance ({_im_label(study)}, "

@@ -3,8 +3,11 @@ the site's hazard curve.
 
 The hazard curve H(x) is the mean annual rate of ground motions whose intensity measure
 exceeds x, given at points and interpolated linearly in log(x)-log(H) (a power law between
-neighbours; the end segments go on as power laws beyond the points). A fragility F(x) =
-P(exceed | IM = x) gives
+neighbours). Beyond its last point the last segment goes on (the rate keeps falling as a
+power law); below its first point the rate stays at the first point's: motions weaker than
+the curve's lowest intensity are not counted (extended there, a power law would make the rate
+of ever weaker motions grow without bound, and a fragility whose lower tail reaches them a
+risk above any rate the curve states). A fragility F(x) = P(exceed | IM = x) gives
 
     MAF = int_0^inf F(x) |dH(x)| = int_0^inf H(x) dF(x) = E[ H(theta e^(beta Z)) ]
 
@@ -33,7 +36,7 @@ YEARS = 50
 _Z = np.linspace(-12.0, 12.0, 4801)
 _W = np.exp(-0.5 * _Z * _Z) / math.sqrt(2 * math.pi) * (_Z[1] - _Z[0])
 _W[[0, -1]] *= 0.5  # the trapezoid rule
-EXTRAPOLATED = 0.10  # a MAF with more than this share from above the highest stripe is flagged
+EXTRAPOLATED = 0.10  # a MAF with more than this share from outside the stripes is flagged
 
 
 @dataclass(frozen=True)
@@ -61,7 +64,8 @@ class Hazard:
                                  "intensity grows")
 
     def __call__(self, x) -> np.ndarray:
-        """H(x), log-log interpolated, the end segments extended."""
+        """H(x), log-log interpolated, the last segment extended, the first rate held below
+        the first point."""
         ln_im, ln_h = np.log(self.im), np.log(self.rate)
         with np.errstate(divide="ignore"):
             ln_x = np.log(np.asarray(x, dtype=float))
@@ -69,7 +73,7 @@ class Hazard:
         slope = np.diff(ln_h)[segment] / np.diff(ln_im)[segment]
         with np.errstate(over="ignore", invalid="ignore"):
             h = np.exp(ln_h[segment] + slope * (ln_x - ln_im[segment]))
-        return np.where(np.isposinf(ln_x), 0.0, h)
+        return np.where(np.isposinf(ln_x), 0.0, np.where(ln_x < ln_im[0], self.rate[0], h))
 
 
 def maf(hazard: Hazard, theta, beta) -> np.ndarray:
@@ -110,8 +114,10 @@ def table(hazard: Hazard, fits: list[dict], stripes: pd.DataFrame, keys: list[st
     """risk.csv: per limit state, model and sweep point (keys: the swept parameters), the
     MAF from the fitted fragility with its 90 % BCa interval over the fragility's record
     resamples, P in 50 years, the MAF from the stripes, the ratio to the baseline model's
-    MAF (the same resamples: paired replicate by replicate) and the share of the MAF from
-    above the highest stripe. fits: fragility.fit_replicates rows."""
+    MAF (the same resamples: paired replicate by replicate), and the shares of the MAF from
+    above the highest stripe and from below the lowest, where the fitted curve rests on no
+    stripe (flagged 'extrapolated' past EXTRAPOLATED together). fits:
+    fragility.fit_replicates rows."""
     rows = []
     for fit in fits:
         rows.append({**fit["key"], **_risk(hazard, fit, stripes)})
@@ -122,7 +128,8 @@ def table(hazard: Hazard, fits: list[dict], stripes: pd.DataFrame, keys: list[st
     frame["maf_ratio"], frame["maf_ratio_p05"], frame["maf_ratio_p95"] = np.array(ratios).T
     front = ["limit_state", "model", *keys, "maf", "p50"]
     rest = ["maf_p05", "maf_p95", "maf_stripes", "maf_ratio", "maf_ratio_p05",
-            "maf_ratio_p95", "share_above_stripes", "extrapolated", "theta", "beta", "note"]
+            "maf_ratio_p95", "share_above_stripes", "share_below_stripes", "extrapolated",
+            "theta", "beta", "note"]
     return frame[front + rest]
 
 
@@ -136,17 +143,21 @@ def _risk(hazard: Hazard, fit: dict, stripes: pd.DataFrame) -> dict:
            "theta": theta, "beta": beta}
     if not np.isfinite(theta):
         return {**row, "maf": np.nan, "p50": np.nan, "maf_p05": np.nan, "maf_p95": np.nan,
-                "share_above_stripes": np.nan, "extrapolated": False,
-                "note": f"no fragility fit ({fit['note']})"}
+                "share_above_stripes": np.nan, "share_below_stripes": np.nan,
+                "extrapolated": False, "note": f"no fragility fit ({fit['note']})"}
     estimate = float(maf(hazard, theta, beta))
     low, high = _interval(maf(hazard, *fit["boot"].T), estimate, maf(hazard, *fit["jackknife"].T))
-    top = float(mine["level"].max())
-    share = share_above(hazard, theta, beta, top)
-    note = (f"extrapolated: {share:.0%} of the MAF from above the highest stripe ({top:g})"
-            if share > EXTRAPOLATED else "")
+    top, bottom = float(mine["level"].max()), float(mine["level"].min())
+    above = share_above(hazard, theta, beta, top)
+    below = 1.0 - share_above(hazard, theta, beta, bottom)
+    outside = [f"{share:.0%} of the MAF from {where} stripe ({x:g})" for share, where, x in
+               ((above, "above the highest", top), (below, "below the lowest", bottom))
+               if share > EXTRAPOLATED / 2]
+    extrapolated = above + below > EXTRAPOLATED
     return {**row, "maf": estimate, "p50": float(in_years(estimate)), "maf_p05": low,
-            "maf_p95": high, "share_above_stripes": share, "extrapolated": share > EXTRAPOLATED,
-            "note": note}
+            "maf_p95": high, "share_above_stripes": above, "share_below_stripes": below,
+            "extrapolated": extrapolated,
+            "note": "extrapolated: " + ", ".join(outside) if extrapolated else ""}
 
 
 def _ratio(hazard: Hazard, fit: dict, base: dict) -> tuple[float, float, float]:
