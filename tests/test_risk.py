@@ -8,6 +8,7 @@ integrated here by scipy's adaptive quadrature, independently of risk.py's fixed
 import math
 
 import numpy as np
+import pandas as pd
 import pytest
 from scipy import integrate, special
 
@@ -86,6 +87,19 @@ def test_maf_from_stripes_approaches_the_integral():
     assert errors[1] < errors[0] / 30 and errors[1] < 1e-3
 
 
+def test_maf_from_stripes_counts_each_stripes_bin():
+    # a limit state exceeded by every motion from the third stripe on: the stripes' MAF is
+    # the rate of motions above that stripe's lower edge, the geometric midpoint to the
+    # second, everything above the top stripe included
+    levels, fractions = [0.1, 0.2, 0.4, 0.8], [0.0, 0.0, 1.0, 1.0]
+    got = risk.maf_from_stripes(power_law(), levels, fractions)
+    assert got == pytest.approx(K0 * math.sqrt(0.2 * 0.4) ** -K, rel=1e-12)
+    # and one exceeded at the lowest stripe only: its bin reaches as far below as above
+    got = risk.maf_from_stripes(power_law(), levels, [1.0, 0.0, 0.0, 0.0])
+    low, high = 0.1 * math.sqrt(0.1 / 0.2), math.sqrt(0.1 * 0.2)
+    assert got == pytest.approx(K0 * (low ** -K - high ** -K), rel=1e-12)
+
+
 def test_probability_in_fifty_years():
     assert risk.in_years(1 / 475) == pytest.approx(0.1, abs=1e-3)   # the 10 %-in-50-years rate
     assert risk.in_years(1 / 2475) == pytest.approx(0.02, abs=1e-4)
@@ -102,3 +116,29 @@ def test_probability_in_fifty_years():
 def test_bad_hazard_curves_are_refused(im, rate, fragment):
     with pytest.raises(InputError, match=__import__("re").escape(fragment)):
         risk.Hazard(im, rate)
+
+
+def test_risk_table_pairs_the_resamples():
+    """risk.csv's rows: the closed form of each model's fit, FM2/FM1 as the ratio of those,
+    and its interval from the resamples taken in pairs: FM2's resampled medians are FM1's
+    times 0.8 here, so every paired ratio is (0.8)^-k and the interval has no width (taken
+    unpaired, the resamples' spread would widen it)."""
+    rng = np.random.default_rng(1)
+    boot1 = np.column_stack([0.5 * np.exp(0.1 * rng.standard_normal(200)), np.full(200, 0.4)])
+    jack1 = np.column_stack([0.5 * np.exp(0.02 * rng.standard_normal(20)), np.full(20, 0.4)])
+    fit = lambda model, f: {"key": {"limit_state": "ls", "model": model}, "theta": 0.5 * f,  # noqa: E731
+                            "beta": 0.4, "note": "", "boot": boot1 * [f, 1], "jackknife": jack1 * [f, 1]}
+    stripes = pd.DataFrame({"limit_state": "ls", "model": ["FM1"] * 3 + ["FM2"] * 3,
+                            "level": [0.2, 0.5, 1.0] * 2, "fraction": [0.1, 0.5, 0.9] * 2})
+    table = risk.table(power_law(), [fit("FM1", 1.0), fit("FM2", 0.8)], stripes, [], "FM1")
+    assert list(table.columns[:4]) == ["limit_state", "model", "maf", "p50"]
+    one, two = table.set_index("model").loc["FM1"], table.set_index("model").loc["FM2"]
+    assert one["maf"] == pytest.approx(closed_form(0.5, 0.4), rel=5e-11)
+    assert one["p50"] == pytest.approx(1 - math.exp(-50 * one["maf"]), rel=1e-12)
+    assert (one["maf_ratio"], one["maf_ratio_p05"], one["maf_ratio_p95"]) == (1.0, 1.0, 1.0)
+    assert two["maf_ratio"] == pytest.approx(0.8 ** -K, rel=1e-12)
+    assert two["maf_ratio_p05"] == pytest.approx(0.8 ** -K, rel=1e-12)
+    assert two["maf_ratio_p95"] == pytest.approx(0.8 ** -K, rel=1e-12)
+    assert one["maf_p05"] < one["maf"] < one["maf_p95"]
+    assert one["maf_stripes"] == pytest.approx(risk.maf_from_stripes(power_law(), [0.2, 0.5, 1.0],
+                                                                     [0.1, 0.5, 0.9]))

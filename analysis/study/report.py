@@ -107,7 +107,7 @@ def _risk_cell(row) -> str:
     if not np.isfinite(row["maf"]):
         return f"{row['model']} n/a"
     what = (f"P50 {_pct(row['p50'])}" if row["model"] == BASELINE
-            else f"x{_fmt(row['maf_ratio'])}")
+            else f"x{row['maf_ratio']:.3g}" if np.isfinite(row["maf_ratio"]) else "x n/a")
     return f"{row['model']} {row['maf']:.2e} ({what}){'*' if row['extrapolated'] else ''}"
 
 
