@@ -27,14 +27,14 @@ seed = 4
 d5_95 = 3.0
 t_mid = 3.0
 duration = 10.0
-[intensity]
-measure = "pga"
-levels = [0.2, 0.4, 0.8]
 [friction]
 samples = 4
 seed = 7
 mu_d = { dist = "uniform", low = 0.03, high = 0.08 }
 mu_ratio = { dist = "uniform", low = 1.5, high = 2.5 }
+[intensity]
+measure = "pga"
+levels = [0.2, 0.4, 0.8]
 [hazard]
 im = [0.05, 0.1, 0.2, 0.4, 0.8, 1.6]
 rate = [0.05, 0.02, 0.007, 0.002, 0.0005, 0.0001]

@@ -425,7 +425,8 @@ def _risk_pages(study: Study, agg: Aggregates):
 
 
 def _pct(x: float) -> str:
-    return "n/a" if not np.isfinite(x) else f"{x:.0%}" if x >= 0.01 else f"{x:.1%}"
+    """'21%', '0.0082%': two digits at most."""
+    return "n/a" if not np.isfinite(x) else f"{100 * x:.2g}%"
 
 
 def _table_pages(study: Study, agg: Aggregates, where: str):
