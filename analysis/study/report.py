@@ -400,24 +400,23 @@ def _risk_pages(study: Study, agg: Aggregates):
     """risk.csv as a table: the MAF from the fitted fragility (90 % BCa), from the stripes,
     P in 50 years and the ratio to FM1's MAF, with the extrapolation flag."""
     keys = study.sweep
-    head = (f"{'limit state':<24}{'model':<6}" + "".join(f"{k[:9]:>10}" for k in keys)
-            + f"{'MAF /yr':>10}{'90 % CI':>21}{'stripes':>10}{'P50':>7}{'x FM1':>7}"
-                f"{'90 % CI':>14}  outside")
-    lines = [head]
+    lines = [f"{'limit state':<20}{'model':<6}" + "".join(f"{k[:7]:>8}" for k in keys)
+             + f"{'MAF /yr':>10}{'90 % CI':>21}{'stripes':>10}{'P50':>9}{'x FM1':>7}"
+               f"{'90 % CI':>15}{'outside':>9}"]
     for _, r in agg.risk.iterrows():
+        outside = r["share_above_stripes"] + r["share_below_stripes"]
         lines.append(
-            f"{r['limit_state'][:23]:<24}{r['model']:<6}" + "".join(f"{r[k]:>10g}" for k in keys)
+            f"{r['limit_state'][:19]:<20}{r['model']:<6}" + "".join(f"{r[k]:>8g}" for k in keys)
             + f"{_fmt(r['maf']):>10}{'[' + _fmt(r['maf_p05']) + ', ' + _fmt(r['maf_p95']) + ']':>21}"
-            f"{_fmt(r['maf_stripes']):>10}{_pct(r['p50']):>7}{_fmt(r['maf_ratio']):>7}"
-            f"{'[' + _fmt(r['maf_ratio_p05']) + ', ' + _fmt(r['maf_ratio_p95']) + ']':>14}"
-            f"  {_pct(r['share_above_stripes'])} + {_pct(r['share_below_stripes'])}"
-            f"{' EXTRAPOLATED' if r['extrapolated'] else ''}")
+            f"{_fmt(r['maf_stripes']):>10}{_pct(r['p50']):>9}{_fmt(r['maf_ratio']):>7}"
+            f"{'[' + _fmt(r['maf_ratio_p05']) + ', ' + _fmt(r['maf_ratio_p95']) + ']':>15}"
+            f"{_pct(outside):>9}{' *' if r['extrapolated'] else ''}")
     lines += ["", f"MAF: the fitted lognormal fragility integrated over the hazard curve; "
               "stripes: the same from the", "stripes' fractions (a check); P50: in 50 years; "
               f"x FM1: the ratio to {BASELINE}'s MAF, paired over the fragility's", "record "
-              "resamples; outside: the shares of the MAF from above the highest stripe and "
-              "from", f"below the lowest, where the fitted curve rests on no stripe: "
-              f"EXTRAPOLATED past {rk.EXTRAPOLATED:.0%} together."]
+              "resamples; outside: the share of the MAF from above the highest stripe and "
+              "below", f"the lowest, where the fitted curve rests on no stripe; * (extrapolated): "
+              f"more than {rk.EXTRAPOLATED:.0%}."]
     per_page = 40
     for start in range(0, len(lines), per_page):
         yield pdf.text_page(f"Risk: mean annual frequency of exceedance ({_im_label(study)}, "
@@ -425,8 +424,8 @@ def _risk_pages(study: Study, agg: Aggregates):
 
 
 def _pct(x: float) -> str:
-    """'21%', '0.0082%': two digits at most."""
-    return "n/a" if not np.isfinite(x) else f"{100 * x:.2g}%"
+    """'21%', '0.0082%', '100%': two digits."""
+    return "n/a" if not np.isfinite(x) else f"{100 * x:.2g}%" if x < 0.995 else "100%"
 
 
 def _table_pages(study: Study, agg: Aggregates, where: str):

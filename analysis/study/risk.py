@@ -149,7 +149,7 @@ def _risk(hazard: Hazard, fit: dict, stripes: pd.DataFrame) -> dict:
     low, high = _interval(maf(hazard, *fit["boot"].T), estimate, maf(hazard, *fit["jackknife"].T))
     top, bottom = float(mine["level"].max()), float(mine["level"].min())
     above = share_above(hazard, theta, beta, top)
-    below = 1.0 - share_above(hazard, theta, beta, bottom)
+    below = max(0.0, 1.0 - share_above(hazard, theta, beta, bottom))  # no round-off below 0
     outside = [f"{share:.0%} of the MAF from {where} stripe ({x:g})" for share, where, x in
                ((above, "above the highest", top), (below, "below the lowest", bottom))
                if share > EXTRAPOLATED / 2]
