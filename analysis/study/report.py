@@ -380,20 +380,19 @@ def _sweep_pages(study: Study, agg: Aggregates):
 
 
 def _lines(ax, rows: pd.DataFrame, key: str, others: list[str], value: str, band) -> None:
-    """A line per model (and per value of the other sweeps) of rows[value] against key."""
+    """A line per model (and per value of the other sweeps: a line style each) of rows[value]
+    against key, with rows[band] as error bars."""
     styles = ["-", "--", ":", "-."]
-    groups = rows.groupby(["model", *others], sort=True) if len(rows) else []
-    for n, (group, line) in enumerate(groups):
-        group = group if isinstance(group, tuple) else (group,)
+    combos = list(dict.fromkeys(rows[others].itertuples(index=False, name=None)))
+    for (model, *other), line in (rows.groupby(["model", *others], sort=True) if len(rows)
+                                  else []):
         line = line.sort_values(key)
-        label = group[0] + "".join(f", {k}={v:g}" for k, v in zip(others, group[1:]))
-        style = styles[list(dict.fromkeys(rows[others].itertuples(index=False))).index(
-            tuple(group[1:])) % len(styles)] if others else "-"
-        yerr = None
-        if band:
-            yerr = np.clip([line[value] - line[band[0]], line[band[1]] - line[value]], 0, None)
-        ax.errorbar(line[key], line[value], yerr=yerr, color=COLOURS[group[0]], ls=style,
-                    marker="o", ms=3, capsize=2, lw=1, label=label)
+        label = model + "".join(f", {k}={v:g}" for k, v in zip(others, other))
+        yerr = (np.clip([line[value] - line[band[0]], line[band[1]] - line[value]], 0, None)
+                if band else None)
+        ax.errorbar(line[key], line[value], yerr=yerr, color=COLOURS[model],
+                    ls=styles[combos.index(tuple(other)) % len(styles)], marker="o", ms=3,
+                    capsize=2, lw=1, label=label)
 
 
 def _risk_pages(study: Study, agg: Aggregates):
