@@ -1,5 +1,5 @@
-"""The stickslip command: `run` (one simulation, or a cases file), `bench`, `paper`, `study`
-and `view` (a Rerun recording).
+"""The stickslip command: `run` (one simulation, or a cases file), `bench`, `paper`, `study`,
+`view` (a Rerun recording) and `crosscheck` (against OpenSees).
 
 Bad input (InputError, a missing or unwritable file) ends with one line on stderr,
 `stickslip: error: ...`, and exit code 2, never a traceback.
@@ -26,15 +26,17 @@ import pandas as pd  # noqa: E402
 from kernels.batch import DEFAULT_SEGMENT  # noqa: E402
 from kernels.engine import ensure_taichi  # noqa: E402
 
+from . import crosscheck as xcheck  # noqa: E402
 from . import rerun_log  # noqa: E402
+from .buildings import G, Building  # noqa: E402
 from .errors import InputError  # noqa: E402
 from .files import check_folder, check_not_inputs, write_csv  # noqa: E402
-from .motions.records import G_STANDARD, PLAUSIBLE_PGA_G, find_record  # noqa: E402
+from .motions.records import G_STANDARD, PLAUSIBLE_PGA_G, Record, find_record  # noqa: E402
 from .paper import reproduce as paper  # noqa: E402
 from .study import cli as cli_study  # noqa: E402
 from .runs import (  # noqa: E402
     BENCH_BUILDING, BENCH_DURATION, BENCH_RECORD, CASE_COLUMNS, PGA_LIMIT, LaunchReport,
-    SimulationParams, SingleRun, benchmark, blame, parse_cases, read_cases, run_single, simulate)
+    SimulationParams, benchmark, blame, parse_cases, read_cases, run_single, simulate)
 
 # (column, label, unit) of the single-run table
 PEAK_LINES = (
@@ -146,6 +148,17 @@ def _parser() -> argparse.ArgumentParser:
                            "(default %(default)s)")
     view.set_defaults(command=_view)
     cli_study.add_parser(commands, _count)
+    cross = commands.add_parser(
+        "crosscheck", help="one case on the engine and on OpenSees, peaks side by side",
+        description="The case (flags as for run; FM1, or FM3 at delta 1) run by the engine "
+        "and by OpenSees (flatSliderBearing or singleFPBearing, Coulomb or VelDependent "
+        f"friction) at each of --settings; needs the opensees extra: {xcheck.INSTALL}.")
+    _add_case_flags(cross)
+    cross.add_argument("--settings", default="usual,fine",
+                       metavar="NAME,...", help="OpenSees settings, each usual (stick "
+                       "displacement 0.5 mm, 4 steps per record step), fine (1e-7 m, 100 "
+                       "steps) or STICK_DISP:STEPS (default %(default)s)")
+    cross.set_defaults(command=_crosscheck)
     return parser
 
 
@@ -216,7 +229,7 @@ def _run_single(params: SimulationParams, history_path: str | None,
     if history_path is not None:
         check_folder(history_path)
     run = run_single(params, accept_high_pga)
-    print(_what_ran(run))
+    print(_what_ran(run.params, run.record, run.building, run.row["pga_g"]))
     for column, label, unit in PEAK_LINES:
         print(f"  {label:<42} {_value(run.row[column], unit)}".rstrip())
     if history_path is not None:
@@ -228,13 +241,13 @@ def _run_single(params: SimulationParams, history_path: str | None,
         print(f"Rerun recording -> {rerun_path} (open it with: stickslip view {rerun_path})")
 
 
-def _what_ran(run: SingleRun) -> str:
-    p, r, b = run.params, run.record, run.building
+def _what_ran(p: SimulationParams, r: Record, b: Building, pga_g: float) -> str:
+    """The case as it ran: building, record (and channel), its step, units and PGA, model."""
     record = " ".join(filter(None, (r.name, r.channel)))
     whole = ("" if r.whole_pga is None else
              f", whole record PGA {p.scale * r.record_pga / G_STANDARD:.6g} g")
     return (f"{b.name} ({_count_of(b.n, 'storey')}) on {record} (dt {r.dt:g} s, units {r.units} "
-            f"assumed, PGA {run.row['pga_g']:.6g} g at scale {p.scale:g}{whole}), "
+            f"assumed, PGA {pga_g:.6g} g at scale {p.scale:g}{whole}), "
             f"{r.duration:g} s, {_model_text(p)}")
 
 
@@ -395,6 +408,56 @@ def _screenshot(rrd, png, size: str = "1280x800") -> Path:
     rerun_log.screenshot(rrd, png, size=size)
     print(f"{rrd} -> {png}")
     return Path(png)
+
+
+# --- crosscheck ------------------------------------------------------------------------------
+
+def _crosscheck(args) -> None:
+    params = SimulationParams(**{field: getattr(args, field) for field in CASE_COLUMNS})
+    check = xcheck.crosscheck(params, args.settings)
+    print(_what_ran(check.params, check.record, check.building, check.row["pga_g"]))
+    _opensees_model_text(check)
+    print(f"  {'':<44}{'stickslip':>12}" + "".join(f"{'OpenSees ' + r.settings.name:>24}"
+                                                    for r in check.opensees))
+    for column, label, unit in CROSSCHECK_LINES:
+        engine = check.row[column]
+        cells = [_versus(r, column, engine) for r in check.opensees]
+        print(f"  {f'{label} ({unit})':<44}{_number_or_na(engine):>12}"
+              + "".join(f"{c:>24}" for c in cells))
+    print(f"  {'time (s)':<44}{check.engine_seconds:>12.3g}"
+          + "".join(f"{r.seconds:>24.3g}" for r in check.opensees))
+
+
+def _opensees_model_text(check: xcheck.Crosscheck) -> None:
+    """What OpenSees ran: bearing, friction, weight, integrator, damping, each setting."""
+    b = check.building
+    radius = xcheck.pendulum_radius(b)
+    bearing = "flatSliderBearing" if radius is None else f"singleFPBearing R={radius:g} m"
+    damping = (f", the engine's {100 * b.damping_ratio:g} % fixed-base modal damping as "
+               "dashpots") if b.n else ""
+    print(f"OpenSees {xcheck.opensees_version()}: {bearing}, frictionModel "
+          f"{xcheck.friction_text(check.friction)}, W = {b.total_mass * G:.6g} N, Newmark "
+          f"average acceleration{damping}")
+    for run in check.opensees:
+        print(f"  {run.settings.name}: kInit {run.kinit:.4g} N/m (stick displacement "
+              f"{run.settings.stick_disp:g} m), dt {run.dt:g} s ({run.steps} steps)")
+
+
+CROSSCHECK_LINES = PEAK_LINES[:5]  # the peaks and the residual base displacement
+
+
+def _number_or_na(x: float) -> str:
+    return "n/a" if math.isnan(x) else f"{x:.4g}"
+
+
+def _versus(run, column: str, engine: float) -> str:
+    """OpenSees' value and how far from the engine's, or where it stopped."""
+    if run.failed_at is not None:
+        return f"no convergence at {run.failed_at:.4g} s"
+    value = run.peaks[column]
+    if math.isnan(value) or column == "base_disp_residual" or engine == 0:
+        return _number_or_na(value)  # the residual is signed and may be near 0: no %
+    return f"{value:.4g} ({100 * (value - engine) / abs(engine):+.2f} %)"
 
 
 # --- view ------------------------------------------------------------------------------------

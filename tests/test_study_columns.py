@@ -148,12 +148,8 @@ def test_fragility_from_counts_per_limit_state_equals_the_fit_of_every_exceedanc
                         seed=study.friction.seed)
     pd.testing.assert_frame_equal(agg.fragility.drop(columns="measure"), fits, check_exact=True)
     assert fits["theta"].notna().sum() >= 3
-    stripes = (table.groupby([*group, "level"], observed=True)["exceed"]
-               .agg(n="count", exceedances="sum").reset_index())
-    assert agg.stripes["n"].tolist() == stripes["n"].tolist()
-    # summed per record first: fractional exceedances (the lognormal capacity) add in
-    # another order; measured 1.1e-16 relative here, 1e-14 allowed (the PDF's points only)
-    np.testing.assert_allclose(agg.stripes["exceedances"], stripes["exceedances"], rtol=1e-14)
+    stripes = fr.stripe_counts(table, "level", "exceed", group)
+    pd.testing.assert_frame_equal(agg.stripes, stripes, check_exact=True)  # risk's input
 
 
 def test_sensitivity_equals_the_ranks_of_each_group_whole(study, results, agg):

@@ -168,7 +168,7 @@ def test_residual_limit_state_compares_the_magnitude(tmp_path, elcentro):
     demand = [-0.0116, 0.0116, -0.005, 0.0]
     results = pd.DataFrame({"model": "FM1", "record": range(4), "level": 0.2,
                             "base_disp_residual": demand})  # a record each: a count each
-    ex = aggregate.exceedance_counts(results, study)
+    ex, _ = aggregate.exceedance_counts(results, study)
     assert (ex["n"] == 1).all()
     np.testing.assert_array_equal(ex.loc[ex["limit_state"] == "fixed", "z"], [1, 1, 0, 0])
     phi = [0.5 * (1 + math.erf(math.log(abs(d) / 0.01) / 0.3 / math.sqrt(2))) if d else 0.0
@@ -237,10 +237,8 @@ def test_study_report_refuses_a_study_of_fm1_alone(tmp_path, capsys, elcentro):
 # --- keys that were ignored ------------------------------------------------------------------
 
 IGNORED = {
-    "T with paper-4story": (('preset = "paper-4story"', 'preset = "paper-4story"\nT = 0.5'),
-                            ["T = 0.5 is only for preset = 'paper-sdof'"]),
-    "T with a building file": (('preset = "paper-4story"', 'file = "frame.toml"\nT = 0.5'),
-                               ["T = 0.5 is only for preset = 'paper-sdof'", "'frame.toml'"]),
+    "T with rigid-block": (('preset = "paper-4story"', 'preset = "rigid-block"\nT = 0.5'),
+                           ["[building]", "T = 0.5 does not apply", "has no storeys"]),
     "normalized without suites": (("duration = 4.0", "duration = 4.0\nnormalized = true"),
                                   ["[records]", "normalized = true applies to suites"]),
 }

@@ -5,6 +5,9 @@ ratios       per level and model: the paired ratios to FM1 (same record, level, 
 fragility    per model and limit state: lognormal fragility by maximum likelihood (Baker 2015)
 sensitivity  per model and level: Spearman rank correlation of each peak with each parameter
 
+Each is computed per sweep point: `keys`, the swept building parameters (study.sweep, [] for
+a study of one building), lead every grouping.
+
 `results` is a DataFrame or a finished run's run.Results: each aggregate takes the columns it
 uses (results[[...]]), a quantity at a time where it can, so that the memory it needs grows
 with a few columns of the study, not with every column of it.
@@ -19,7 +22,6 @@ import pandas as pd
 from . import fragility as fr
 from .config import BASELINE, Study
 
-MODEL = ["model"]  # what a summary row, a ratio, a fragility curve is of (more keys: add them)
 PAIR = ["record", "level", "sample"]  # what one friction sample of one record at one level is
 PERCENTILES = (16, 50, 84)
 
@@ -47,48 +49,48 @@ def _table(per_quantity: dict[str, pd.Series], keys: list[str]) -> pd.DataFrame:
         .unstack()[columns].reset_index()
 
 
-def summary(results, quantities) -> pd.DataFrame:
-    keys = [*MODEL, "level"]
-    return _table({q: results[[*keys, q]].groupby(keys)[q].apply(distribution)
-                   for q in quantities}, keys)
+def summary(results, quantities, keys: list[str]) -> pd.DataFrame:
+    by = [*keys, "model", "level"]
+    return _table({q: results[[*by, q]].groupby(by)[q].apply(distribution)
+                   for q in quantities}, by)
 
 
-def paired_ratios(results, quantities) -> pd.DataFrame:
-    """One row per (record, level, sample) and model other than FM1: peak / FM1's peak.
-    Where FM1's peak is 0 (the base never slid) the ratio is undefined (NaN)."""
-    pairs = _Pairs.of(results)
+def paired_ratios(results, quantities, keys: list[str]) -> pd.DataFrame:
+    """One row per (sweep point, record, level, sample) and model other than FM1: peak /
+    FM1's peak. Where FM1's peak is 0 (the base never slid) the ratio is undefined (NaN)."""
+    pairs = _Pairs.of(results, keys)
     ratios = {q: pairs.ratios(results[[q]][q].to_numpy()) for q in quantities}
     return pd.concat([pairs.keys.assign(**{q: ratios[q][m] for q in quantities}, model=m)
                       for m in pairs.models], ignore_index=True)
 
 
-def ratios(results, quantities) -> pd.DataFrame:
+def ratios(results, quantities, keys: list[str]) -> pd.DataFrame:
     """Statistics of the paired ratios per level and model: the study's Tables 2-4; one
     quantity at a time."""
-    pairs = _Pairs.of(results)
-    keys = ["level", *MODEL]
+    pairs = _Pairs.of(results, keys)
+    by = [*keys, "level", "model"]
     per_quantity = {}
     for q in quantities:
         ratio = pairs.ratios(results[[q]][q].to_numpy())
-        long = pd.concat([pairs.keys[["level", *MODEL[1:]]].assign(model=m, value=ratio[m])
+        long = pd.concat([pairs.keys[[*keys, "level"]].assign(model=m, value=ratio[m])
                           for m in pairs.models], ignore_index=True)
-        per_quantity[q] = long.groupby(keys)["value"].apply(_ratio_stats)
-    return _table(per_quantity, keys)
+        per_quantity[q] = long.groupby(by)["value"].apply(_ratio_stats)
+    return _table(per_quantity, by)
 
 
 @dataclass(frozen=True)
 class _Pairs:
     """Which pair each simulation belongs to, so that a peak of every simulation becomes a
     float per pair and model."""
-    keys: pd.DataFrame   # one row per pair (its PAIR and MODEL keys but the model), sorted
+    keys: pd.DataFrame   # one row per pair (its sweep point and PAIR), sorted
     pair: np.ndarray     # each simulation's row in keys
     model: np.ndarray    # each simulation's model
     models: list[str]    # the models other than FM1, in the order of the results
 
     @classmethod
-    def of(cls, results) -> "_Pairs":
-        sims = results[[*PAIR, *MODEL]]
-        keys, pair = _coded(sims, [*PAIR, *MODEL[1:]])
+    def of(cls, results, keys: list[str]) -> "_Pairs":
+        sims = results[[*keys, *PAIR, "model"]]
+        keys, pair = _coded(sims, [*keys, *PAIR])
         model = sims["model"].to_numpy()
         return cls(keys, pair, model, [m for m in pd.unique(model) if m != BASELINE])
 
@@ -122,31 +124,34 @@ def _ratio_stats(values: pd.Series) -> pd.Series:
     return stats.drop("zeros")
 
 
-def exceedance_counts(results, study: Study) -> pd.DataFrame:
-    """Per limit state, model, record and level: n, the simulations whose demand is known,
-    and z, the sum of their probabilities of exceeding the capacity (0/1 for a fixed
-    capacity): all that the fragility fit and its bootstrap over records need, from one demand
-    at a time. The demand is a magnitude: the peaks are, the residual base displacement is
-    signed (the side the base came to rest on) and is compared by its size."""
-    keys = [*MODEL, "record", "level"]
-    frames = []
+def exceedance_counts(results, study: Study) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The exceedances of the limit states, one demand at a time: (cells, stripes). cells: per
+    limit state, model, sweep point, record and level, n, the simulations whose demand is
+    known, and z, the sum of their probabilities of exceeding the capacity (0/1 for a fixed
+    capacity): all that the fragility fit and its bootstrap over records need. stripes: the
+    same summed over the records (fragility.stripe_counts), from the simulations themselves,
+    in the order the risk's stripe estimate was made from. The demand is a magnitude: the
+    peaks are, the residual base displacement is signed (the side the base came to rest on)
+    and is compared by its size."""
+    group = ["model", *study.sweep]
+    names = [ls.name for ls in study.limit_states]  # in the study's order, not alphabetical
+    cells, stripes = [], []
     for ls in study.limit_states:
-        sims = results[[*keys, ls.quantity]]
+        sims = results[[*group, "record", "level", ls.quantity]]
         p = fr.exceedance(np.abs(sims.pop(ls.quantity).to_numpy()), ls.median, ls.beta)
-        counts = fr.cell_counts(sims.assign(exceed=p), "level", "exceed", MODEL)
-        frames.append(counts.assign(limit_state=ls.name))
-    table = pd.concat(frames, ignore_index=True)
-    # in the study's order, not alphabetical
-    table["limit_state"] = pd.Categorical(table["limit_state"],
-                                          [ls.name for ls in study.limit_states])
-    return table
+        sims = sims.assign(exceed=p, limit_state=pd.Categorical([ls.name] * len(sims), names))
+        cells.append(fr.cell_counts(sims, "level", "exceed", ["limit_state", *group]))
+        stripes.append(fr.stripe_counts(sims, "level", "exceed", ["limit_state", *group]))
+    return pd.concat(cells, ignore_index=True), pd.concat(stripes, ignore_index=True)
 
 
 def sensitivity(results, study: Study) -> pd.DataFrame:
-    """Spearman's rho of each peak with each sampled (not fixed) friction parameter, per model
-    and level: the ranks of the parameters are kept, those of the peaks made one at a time."""
+    """Spearman's rho of each peak with each sampled (not fixed) friction and building
+    parameter, per sweep point, model and level: the ranks of the parameters are kept, those
+    of the peaks made one at a time."""
     sampled = [k for k, d in study.friction.distributions.items() if d.kind != "fixed"]
-    keys = [*MODEL, "level"]
+    sampled += list(study.family.sampled)
+    keys = [*study.sweep, "model", "level"]
     cells, cell = _coded(results[keys], keys)
     order = np.argsort(cell, kind="stable")
     members = np.split(order, np.flatnonzero(np.diff(cell[order])) + 1)  # in the results' order

@@ -1,9 +1,9 @@
 """A study's chunks on a Dask cluster: `stickslip study --workers N` (a LocalCluster on this
 machine, loopback only) or `--scheduler ADDRESS` / `--scheduler-file FILE` (a running one).
 
-The client keeps the plan and writes the chunk files; a worker gets the building's phase
+The client keeps the plan and writes the chunk files; a worker gets the buildings' phase
 systems and the packed records once (scattered), then per chunk the Batch arrays of its plan
-rows (numpy), and sends back the peaks (numpy). The chunk files are those of an in-process run,
+rows and the building of each (numpy), and sends back the peaks (numpy). The chunk files are those of an in-process run,
 so --resume may continue with another backend.
 
 Every worker runs this stickslip: those there at the start are asked before any chunk runs;
@@ -30,12 +30,12 @@ from importlib import metadata
 from pathlib import Path
 
 import distributed
+import numpy as np
 
-from kernels.batch import Batch, run_batch
+from kernels.batch import Batch
 
-from ..buildings import G
 from ..errors import InputError
-from .run import ClusterLost, batch_of
+from .run import ClusterLost, batch_of, launch
 
 CONNECT_SECONDS = 5  # to reach the scheduler, and again for its first worker
 
@@ -101,7 +101,7 @@ class Chunks:
     def frames(self, parts: list, keep=None):
         """Each part of the plan with its peaks, in the order the chunks arrive (keep: for
         the in-process launches; a chunk on the cluster arrives whole or not at all)."""
-        futures = {self.client.submit(chunk_peaks, self._shared, batch_of(rows), self.version,
+        futures = {self.client.submit(chunk_peaks, self._shared, *batch_of(rows), self.version,
                                       pure=False): rows
                    for rows in parts}
         try:
@@ -190,7 +190,8 @@ class OtherVersion(RuntimeError):
     """This worker runs another stickslip than the client that sent the chunk."""
 
 
-def chunk_peaks(shared: tuple, batch: Batch, version: str) -> tuple[dict, float]:
+def chunk_peaks(shared: tuple, batch: Batch, building: np.ndarray,
+                version: str) -> tuple[dict, float]:
     """A chunk's peaks and the seconds of its launch, on the worker's Taichi thread; refused
     by a worker that runs another stickslip than the client's `version` (one that joined
     after the client checked the workers)."""
@@ -204,7 +205,7 @@ def chunk_peaks(shared: tuple, batch: Batch, version: str) -> tuple[dict, float]
             threads = distributed.get_worker().state.nthreads
             _taichi = ThreadPoolExecutor(1, thread_name_prefix="taichi")
             _taichi.submit(_init_taichi, threads).result()
-    return _taichi.submit(_launch, shared, batch).result()
+    return _taichi.submit(_launch, shared, batch, building).result()
 
 
 class TaichiCache(distributed.WorkerPlugin):
@@ -224,8 +225,8 @@ def _init_taichi(threads: int) -> None:
         ensure_taichi(threads=threads)
 
 
-def _launch(shared: tuple, batch: Batch) -> tuple[dict, float]:
+def _launch(shared: tuple, batch: Batch, building: np.ndarray) -> tuple[dict, float]:
     systems, packed = shared
     start = time.perf_counter()
-    peaks = run_batch(systems, packed, batch, g=G).peaks
+    peaks = launch(systems, packed, batch, building).peaks
     return peaks, time.perf_counter() - start

@@ -72,7 +72,7 @@ TARGETS = (
            ("tests/test_sampling.py", "tests/test_physics_references.py")),
     Target("fragility", "analysis/study/fragility.py",
            ("curve", "exceedance", "_no_mle", "_fit", "_start", "_negative_log_likelihood",
-            "_wilson", "cell_counts", "stripe_counts", "fit_table", "fit_cells",
+            "_wilson", "cell_counts", "stripe_counts", "fit_table", "fits_table", "fit_replicates",
             "_fit_with_bootstrap", "_jackknife_groups",
             "_fits", "bca_interval", "EXTRAPOLATION"),
            ("tests/test_fragility.py", "tests/test_study_values.py",

@@ -18,6 +18,7 @@ import argparse
 import json
 import re
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -27,7 +28,8 @@ import pyarrow.parquet as pq
 
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
-from analysis.study.config import describe, parse_study  # noqa: E402
+from analysis.study import family  # noqa: E402
+from analysis.study.config import describe, load_records, parse_study, plan  # noqa: E402
 
 DEMO = ROOT / "examples" / "demo.toml"
 RECORDS = 44                      # the FEMA P695 far-field set's components
@@ -59,9 +61,11 @@ def main(argv=None) -> int:
 def write_results(path: Path, study) -> int:
     levels = np.asarray(study.intensity.levels)
     samples, seed = study.friction.samples, study.friction.seed
+    building = _building(study)
     writer, at = None, 0
     for record in range(RECORDS):
-        frame = _record_rows(record, levels, samples, np.random.default_rng([seed, record]))
+        frame = _record_rows(record, levels, samples, np.random.default_rng([seed, record]),
+                             building)
         frame.insert(0, "sim", np.arange(at, at + len(frame)))
         at += len(frame)
         table = pa.Table.from_pandas(frame, preserve_index=False)
@@ -72,7 +76,15 @@ def write_results(path: Path, study) -> int:
     return at
 
 
-def _record_rows(record: int, levels: np.ndarray, samples: int, rng) -> pd.DataFrame:
+def _building(study) -> pd.DataFrame:
+    """The building's columns of a plan row (the demo's one building), as the plan has them:
+    from the plan of the study with one friction sample."""
+    one = replace(study, friction=replace(study.friction, samples=1))
+    return plan(one, load_records(one))[list(family.COLUMNS)].iloc[:1]
+
+
+def _record_rows(record: int, levels: np.ndarray, samples: int, rng,
+                 building: pd.DataFrame) -> pd.DataFrame:
     """The rows of one record: every level, sample and model, in a run's order."""
     n_l, n_m = len(levels), len(MODELS)
     l, s, m = (a.ravel() for a in np.indices((n_l, samples, n_m)))
@@ -91,7 +103,8 @@ def _record_rows(record: int, levels: np.ndarray, samples: int, rng) -> pd.DataF
         "record": record, "record_name": f"synthetic-{record:02d}", "level": level,
         "scale": level / pga, "sample": s, "model": model, "mu_d": mu_d, "mu_ratio": mu_ratio,
         "mu_s": np.where(model == "FM1", mu_d, mu_d * mu_ratio),
-        "v_s": rng.uniform(0.0423, 0.08, n_l * samples)[pair], "delta": 1.0, "pga_g": level,
+        "v_s": rng.uniform(0.0423, 0.08, n_l * samples)[pair], "delta": 1.0,
+        **{c: np.repeat(building[c].to_numpy(), len(m)) for c in building}, "pga_g": level,
         "base_disp_max": base, "top_disp_max": 1.6 * drift,
         "top_acc_max": (1.5 + 4.0 * level) * rng.lognormal(0.0, 0.3, len(m)),
         "drift_max": drift, "base_disp_residual": base * rng.uniform(-0.5, 0.5, len(m)),
