@@ -136,10 +136,11 @@ def exceedance_counts(results, study: Study) -> tuple[pd.DataFrame, pd.DataFrame
     group = ["model", *study.sweep]
     names = [ls.name for ls in study.limit_states]  # in the study's order, not alphabetical
     cells, stripes = [], []
-    for ls in study.limit_states:
+    for i, ls in enumerate(study.limit_states):
         sims = results[[*group, "record", "level", ls.quantity]]
         p = fr.exceedance(np.abs(sims.pop(ls.quantity).to_numpy()), ls.median, ls.beta)
-        sims = sims.assign(exceed=p, limit_state=pd.Categorical([ls.name] * len(sims), names))
+        named = pd.Categorical.from_codes(np.full(len(sims), i), names)
+        sims = sims.assign(exceed=p, limit_state=named)
         cells.append(fr.cell_counts(sims, "level", "exceed", ["limit_state", *group]))
         stripes.append(fr.stripe_counts(sims, "level", "exceed", ["limit_state", *group]))
     return pd.concat(cells, ignore_index=True), pd.concat(stripes, ignore_index=True)
