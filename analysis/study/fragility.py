@@ -170,6 +170,21 @@ def _wilson(z, n, confidence: float) -> tuple[np.ndarray, np.ndarray]:
     return centre - half, centre + half
 
 
+def cell_counts(table: pd.DataFrame, im: str, exceed: str, group: list[str],
+                record: str = "record") -> pd.DataFrame:
+    """Per group, record and intensity level of a per-simulation table (table[exceed]: each
+    simulation's probability of exceeding the limit state, exceedance()): n, the simulations
+    with a known exceedance, and z, their sum. All that a fit and its bootstrap over records
+    need (fit_replicates). A group at a time: pandas' groupby over every key at
+    once sums a few cells differently in the last bit (measured on the demo), and the fits
+    were made from these sums."""
+    return pd.concat([sims.groupby([record, im], observed=True, sort=True)[exceed]
+                      .agg(n="count", z="sum").reset_index()
+                      .assign(**dict(zip(group, key)))[[*group, record, im, "n", "z"]]
+                      for key, sims in table.groupby(group, observed=True, sort=True)],
+                     ignore_index=True)
+
+
 def stripe_counts(table: pd.DataFrame, im: str, exceed: str, group: list[str],
                   confidence: float = 0.90) -> pd.DataFrame:
     """Per group and intensity level: the stripe counts and empirical exceedance fractions.
@@ -201,7 +216,8 @@ def fit_table(table: pd.DataFrame, im: str, exceed: str, group: list[str], recor
     Every group is refitted on the same resampled record sets (one seeded generator, drawn
     once over all records), so the curves of different models are compared record for record.
     """
-    return fits_table(fit_replicates(table, im, exceed, group, record, n_boot, seed))
+    return fits_table(fit_replicates(cell_counts(table, im, exceed, group, record), im, group,
+                                     record, n_boot, seed))
 
 
 def fits_table(fits: list[dict]) -> pd.DataFrame:
@@ -211,24 +227,24 @@ def fits_table(fits: list[dict]) -> pd.DataFrame:
                          for f in fits])
 
 
-def fit_replicates(table: pd.DataFrame, im: str, exceed: str, group: list[str],
-                   record: str = "record", n_boot: int = 200, seed: int = 0) -> list[dict]:
-    """fit_table's rows as dicts, key (the group's values) apart, with the replicates behind
-    the intervals: boot (n_boot x 2: theta, beta of each resample, nan where it has no fit)
-    and jackknife (one row per group of records left out), each row of every group on the
-    same records, so that a statistic of two groups (a ratio) can be paired row by row."""
-    records = np.sort(table[record].unique())
-    levels = np.sort(table[im].unique())
+def fit_replicates(cells: pd.DataFrame, im: str, group: list[str], record: str = "record",
+                   n_boot: int = 200, seed: int = 0) -> list[dict]:
+    """fit_table's rows from the counts per group, record and level (cell_counts), as dicts,
+    key (the group's values) apart, with the replicates behind the intervals: boot (n_boot x 2:
+    theta, beta of each resample, nan where it has no fit) and jackknife (one row per group of
+    records left out), each row of every group on the same records, so that a statistic of two
+    groups (a ratio) can be paired row by row."""
+    records = np.sort(cells[record].unique())
+    levels = np.sort(cells[im].unique())
     # How many times each record appears in each resample (rows: resamples).
     times_drawn = np.random.default_rng(seed).multinomial(
         len(records), np.full(len(records), 1 / len(records)), size=n_boot)
     every_cell = pd.MultiIndex.from_product([records, levels], names=[record, im])
     fits = []
-    for key, sims in table.groupby(group, observed=True, sort=True):
-        cells = (sims.groupby([record, im], observed=True)[exceed].agg(n="count", z="sum")
-                 .reindex(every_cell, fill_value=0))
-        n_rj = cells["n"].to_numpy(float).reshape(len(records), len(levels))
-        z_rj = cells["z"].to_numpy(float).reshape(len(records), len(levels))
+    for key, counts in cells.groupby(group, observed=True, sort=True):
+        counts = counts.set_index([record, im])[["n", "z"]].reindex(every_cell, fill_value=0)
+        n_rj = counts["n"].to_numpy(float).reshape(len(records), len(levels))
+        z_rj = counts["z"].to_numpy(float).reshape(len(records), len(levels))
         fits.append({"key": dict(zip(group, key)),
                      **_fit_with_bootstrap(levels, n_rj, z_rj, times_drawn)})
     return fits

@@ -31,28 +31,29 @@ class Aggregates:
     fragility: pd.DataFrame
     sensitivity: pd.DataFrame
     stripes: pd.DataFrame      # empirical exceedance fractions per model, limit state, level
-    pairs: pd.DataFrame        # the paired ratios themselves, one row per pair and model
+    pairs: pd.DataFrame        # the paired ratios of the peaks plotted, a row per pair and model
     risk: pd.DataFrame         # per limit state, model (and sweep point): empty without hazard
 
 
-def aggregates(study: Study, results: pd.DataFrame) -> Aggregates:
+def aggregates(study: Study, results) -> Aggregates:
+    """results: a DataFrame, or run.Results (each aggregate reads the columns it uses)."""
     q, keys = study.quantities, study.sweep
-    ex = aggregate.exceedances(results, study) if study.limit_states else None
+    cells, stripes = (aggregate.exceedance_counts(results, study) if study.limit_states
+                      else (None, pd.DataFrame()))
     group = ["limit_state", "model", *keys]
-    fits = (fr.fit_replicates(ex, "level", "exceed", group, n_boot=N_BOOT,
-                              seed=study.friction.seed) if ex is not None else [])
+    fits = (fr.fit_replicates(cells, "level", group, n_boot=N_BOOT, seed=study.friction.seed)
+            if cells is not None else [])
     fragility = fr.fits_table(fits)
-    stripes = fr.stripe_counts(ex, "level", "exceed", group) if ex is not None else pd.DataFrame()
     risk = (rk.table(study.hazard, fits, stripes, keys, BASELINE)
             if study.hazard and fits else pd.DataFrame())
     if len(fragility):
         fragility.insert(2 + len(keys), "measure", _im_label(study))
-    pairs = aggregate.paired_ratios(results, q, keys)
-    return Aggregates(aggregate.summary(results, q, keys), aggregate.ratios(pairs, q, keys),
-                      fragility, aggregate.sensitivity(results, study), stripes, pairs, risk)
+    return Aggregates(aggregate.summary(results, q, keys), aggregate.ratios(results, q, keys),
+                      fragility, aggregate.sensitivity(results, study), stripes,
+                      aggregate.paired_ratios(results, _shown(study), keys), risk)
 
 
-def write(study: Study, manifest: dict, results: pd.DataFrame, agg: Aggregates,
+def write(study: Study, manifest: dict, results, agg: Aggregates,
           out) -> list[Path]:
     out = Path(out)
     paths = []
@@ -160,8 +161,9 @@ def _level(study: Study, level: float) -> str:
 
 # --- pages -----------------------------------------------------------------------------------
 
-def _pages(study: Study, manifest: dict, results: pd.DataFrame, agg: Aggregates):
+def _pages(study: Study, manifest: dict, results, agg: Aggregates):
     yield _title_page(study, manifest, results)
+    scattered = results[["model", "level", *_shown(study)[:2], *study.sweep]]
     if study.sweep:
         yield from _sweep_pages(study, agg)
     if len(agg.risk):
@@ -171,14 +173,16 @@ def _pages(study: Study, manifest: dict, results: pd.DataFrame, agg: Aggregates)
         for start in range(0, len(study.limit_states), 4):
             yield _fragility_page(study, sub, study.limit_states[start:start + 4], where)
         yield _ratio_page(study, sub, where)
-        yield _scatter_page(study, _at(results, point), where)
+        yield _scatter_page(study, _at(scattered, point), where)
         yield _sensitivity_page(study, sub, where)
         yield from _table_pages(study, sub, where)
 
 
-def _title_page(study: Study, manifest: dict, results: pd.DataFrame):
+def _title_page(study: Study, manifest: dict, results):
     rs, f, i = study.records, study.friction, study.intensity
-    records = results.drop_duplicates("record")
+    sims = results[["record", "anomalies", *(["building"] if "building" in results.columns
+                                              else [])]]
+    records = sims["record"].unique()
     normalised = " (FEMA-normalised)" if rs.normalized else ""
     sources = [*(f"suite {s}{normalised}" for s in rs.suites), *(f"files {p}" for p in rs.files)]
     if rs.stochastic:
@@ -186,7 +190,7 @@ def _title_page(study: Study, manifest: dict, results: pd.DataFrame):
                        f"{rs.stochastic.seed}: {rs.stochastic.model}")
     lines = [f"study         {study.name}  ({study.source})",
              f"building      {study.family}",
-             f"              {results.get('building', pd.Series([0])).nunique():,} distinct "
+             f"              {sims.get('building', pd.Series([0])).nunique():,} distinct "
              "buildings"  # (a run before building families has no column: one)
              + (f", {len(study.family.points())} sweep points (each a study of its own)"
                 if study.sweep else ""),
@@ -211,7 +215,7 @@ def _title_page(study: Study, manifest: dict, results: pd.DataFrame):
                  if seconds else ""),
               "engine        event-accurate stick/slip, f64, segments of at most 0.01 s, "
               "peaks on the grid and at every event"]
-    anomalies = int(results["anomalies"].gt(0).sum())
+    anomalies = int(sims["anomalies"].gt(0).sum())
     if anomalies:
         lines.append(f"warning       {anomalies} simulations hit the engine's events-per-"
                      "segment limit; their peaks are suspect")
