@@ -11,7 +11,7 @@ from analysis.buildings import G, load_building, paper_4story
 from analysis.errors import InputError
 from analysis.rerun_log import LoggedRun, read_recording, write_recording
 from analysis.runs import SimulationParams, run_single
-from analysis.study.config import building_of, load_records, parse_study, plan
+from analysis.study.config import buildings_of, load_records, parse_study, plan
 from test_cli import cli, record  # noqa: F401 (record: a fixture)
 
 
@@ -105,9 +105,13 @@ def test_study_samples_the_radius_in_the_friction_hypercube(tmp_path):
     text = STUDY.format(building='isolator = "pendulum"\nradius = { dist = "uniform", low = 1.0, high = 3.0 }',
                         ratio='{ dist = "uniform", low = 0.5, high = 2.0 }')
     study = parse_study(text, tmp_path / "p.toml")
-    assert str(study.radius) == "uniform(low=1, high=3)"
-    assert building_of(study).radius == 2.0  # the median stands for the building
-    table = plan(study, load_records(study))
+    assert study.family.describe_isolator() == "friction pendulum, radius (m) uniform(low=1, high=3)"
+    records = load_records(study)
+    table = plan(study, records)
+    # the radius is a building parameter: each simulation's building is on its radius
+    buildings = buildings_of(study, records)
+    assert all(buildings[i].radius == R and buildings[i].isolator == "pendulum"
+               for i, R in zip(table["building"], table["radius"]))
     draws = table.drop_duplicates(["record", "level", "sample"])
     # one radius per friction sample, the same under every model (paired ratios) ...
     assert (table.groupby(["record", "level", "sample"])["radius"].nunique() == 1).all()
@@ -116,6 +120,24 @@ def test_study_samples_the_radius_in_the_friction_hypercube(tmp_path):
     strata = np.floor((draws["radius"].to_numpy() - 1.0) / 2.0 * len(draws)).astype(int)
     assert sorted(strata) == list(range(len(draws)))
     assert (draws["mu_ratio"] < 1).any()
+
+
+def test_a_family_member_keeps_its_isolator(tmp_path):
+    # paper-4story:R=2.0 with its masses swept: every member rides the same surface, its
+    # restoring stiffness W / R following its own mass (mass_factor 2: the storeys' and the
+    # base's mass doubled, so twice the base's k_p); a radius sweep moves R alone
+    text = STUDY.replace('preset = "paper-sdof"\nT = 0.5', 'preset = "paper-4story:R=2.0"')
+    study = parse_study(text.format(building="mass_factor = [1.0, 2.0]", ratio="2.0"),
+                        tmp_path / "p.toml")
+    one, two = (study.family.member(p) for p in study.family.points())
+    assert (one.isolator, one.radius, two.isolator, two.radius) == ("pendulum", 2.0,
+                                                                    "pendulum", 2.0)
+    assert two.restoring_stiffness == pytest.approx(2 * one.restoring_stiffness, rel=1e-15)
+    study = parse_study(text.format(building="radius = [1.0, 4.0]", ratio="2.0"),
+                        tmp_path / "p.toml")
+    assert [study.family.member(p).radius for p in study.family.points()] == [1.0, 4.0]
+    flat = parse_study(text.format(building='isolator = "flat"', ratio="2.0"), tmp_path / "p.toml")
+    assert flat.family.member({}).isolator == "flat"
 
 
 @pytest.mark.parametrize("building, ratio, message", [

@@ -6,6 +6,7 @@ import textwrap
 
 import numpy as np
 import pandas as pd
+import pyarrow.parquet as pq
 import pytest
 
 from analysis.cli import main
@@ -76,7 +77,8 @@ def test_fixed_parameters_reproduce_stickslip_run(tmp_path, elcentro):
     """With nothing random, each study row is the `stickslip run` of its parameters, bit for
     bit: the study adds bookkeeping, not physics."""
     study = load_study(_write(tmp_path, FIXED, record=elcentro))
-    results = run_study(study, tmp_path / "out").results
+    run_study(study, tmp_path / "out")
+    results = pd.read_parquet(tmp_path / "out" / "results.parquet")
     assert len(results) == 2 * 3
     cases = [SimulationParams(building="paper-4story", record=str(elcentro), scale=r.scale,
                               duration=8.0, model=r.model, mu_d=0.05,
@@ -129,11 +131,31 @@ def test_results_do_not_depend_on_chunks_or_resume(tmp_path, random_study):
     assert len(chunks) == 2 and not (tmp_path / "c" / "results.parquet").exists()
     chunks[1].write_bytes(chunks[1].read_bytes()[:100])  # a torn file: recomputed
     resumed = run_study(study, tmp_path / "c", chunk_size=13, resume=True)
-    assert resumed.resumed == 10 and resumed.computed == len(resumed.results) - 10
+    assert resumed.resumed == 10 and resumed.computed == resumed.simulations - 10
     a = pd.read_parquet(tmp_path / "a" / "results.parquet")
     for other in ("b", "c"):
         pd.testing.assert_frame_equal(a, pd.read_parquet(tmp_path / other / "results.parquet"))
     assert a["drift_ratio_max"].equals(a["drift_max"] / 3.0)
+
+
+def test_results_are_the_chunks_streamed_one_after_the_other(tmp_path, random_study):
+    """results.parquet is the chunk files in the order of their rows, a row group each (the
+    client held one chunk at a time), equal to them concatenated. On --resume, a chunk whose
+    rows an earlier one holds, or whose columns are not this version's, is removed: the
+    first is covered, the second's rows are computed again; the results do not change."""
+    study = load_study(random_study)
+    out = tmp_path / "out"
+    run_study(study, out, chunk_size=10)
+    chunks = sorted((out / "chunks").glob("rows-*.parquet"))
+    whole = pd.concat([pd.read_parquet(c) for c in chunks], ignore_index=True)
+    assert len(chunks) == 6 and pq.ParquetFile(out / "results.parquet").num_row_groups == 6
+    assert pd.read_parquet(out / "results.parquet").equals(whole)
+    whole.iloc[5:15].to_parquet(out / "chunks" / "rows-00000005-00000015.parquet", index=False)
+    whole.iloc[20:30].assign(extra=1.0).to_parquet(chunks[2], index=False)
+    resumed = run_study(study, out, resume=True)
+    assert (resumed.computed, resumed.resumed) == (10, 44)
+    assert sorted((out / "chunks").glob("rows-*.parquet")) == chunks
+    assert pd.read_parquet(out / "results.parquet").equals(whole)
 
 
 def test_resume_refuses_another_study_and_a_run_is_not_overwritten(tmp_path, random_study,

@@ -168,13 +168,14 @@ def test_residual_limit_state_compares_the_magnitude(tmp_path, elcentro):
         """)
     study = load_study(_write(tmp_path, text, record=elcentro))
     demand = [-0.0116, 0.0116, -0.005, 0.0]
-    results = pd.DataFrame({"model": "FM1", "record": 0, "level": 0.2,
-                            "base_disp_residual": demand})
-    ex = aggregate.exceedances(results, study)
-    np.testing.assert_array_equal(ex.loc[ex["limit_state"] == "fixed", "exceed"], [1, 1, 0, 0])
+    results = pd.DataFrame({"model": "FM1", "record": range(4), "level": 0.2,
+                            "base_disp_residual": demand})  # a record each: a count each
+    ex, _ = aggregate.exceedance_counts(results, study)
+    assert (ex["n"] == 1).all()
+    np.testing.assert_array_equal(ex.loc[ex["limit_state"] == "fixed", "z"], [1, 1, 0, 0])
     phi = [0.5 * (1 + math.erf(math.log(abs(d) / 0.01) / 0.3 / math.sqrt(2))) if d else 0.0
            for d in demand]
-    np.testing.assert_allclose(ex.loc[ex["limit_state"] == "lognormal", "exceed"], phi,
+    np.testing.assert_allclose(ex.loc[ex["limit_state"] == "lognormal", "z"], phi,
                                rtol=1e-12)  # ndtr against erf: agree to round-off
 
 
@@ -238,10 +239,8 @@ def test_study_report_refuses_a_study_of_fm1_alone(tmp_path, capsys, elcentro):
 # --- keys that were ignored ------------------------------------------------------------------
 
 IGNORED = {
-    "T with paper-4story": (('preset = "paper-4story"', 'preset = "paper-4story"\nT = 0.5'),
-                            ["T = 0.5 is only for preset = 'paper-sdof'"]),
-    "T with a building file": (('preset = "paper-4story"', 'file = "frame.toml"\nT = 0.5'),
-                               ["T = 0.5 is only for preset = 'paper-sdof'", "'frame.toml'"]),
+    "T with rigid-block": (('preset = "paper-4story"', 'preset = "rigid-block"\nT = 0.5'),
+                           ["[building]", "T = 0.5 does not apply", "has no storeys"]),
     "normalized without suites": (("duration = 4.0", "duration = 4.0\nnormalized = true"),
                                   ["[records]", "normalized = true applies to suites"]),
 }
@@ -320,9 +319,9 @@ def test_the_limits_themselves_are_accepted(tmp_path, elcentro, intensity):
 
 def test_a_plan_that_cannot_fit_is_refused_before_it_is_built(tmp_path, capsys, elcentro):
     """samples = 1e12 raised MemoryError while the plan was built: 1 record x 2 levels x
-    1e12 samples x 3 models, about 1 kB each (BYTES_PER_SIMULATION)."""
+    1e12 samples x 3 models, about 350 B each (BYTES_PER_SIMULATION)."""
     refused(tmp_path, capsys, _changed("samples = 2", "samples = 1000000000000"),
-            "[friction]", "6e+12 simulations need about 6 PB of memory", "give fewer samples",
+            "[friction]", "6e+12 simulations need about 2.1 PB of memory", "give fewer samples",
             record=elcentro)
 
 

@@ -1,10 +1,14 @@
 """A study's chunks on a Dask cluster: `stickslip study --workers N` (a LocalCluster on this
 machine, loopback only) or `--scheduler ADDRESS` / `--scheduler-file FILE` (a running one).
 
-The client keeps the plan and writes the chunk files; a worker gets the building's phase
+The client keeps the plan and writes the chunk files; a worker gets the buildings' phase
 systems and the packed records once (scattered), then per chunk the Batch arrays of its plan
-rows (numpy), and sends back the peaks (numpy). The chunk files are those of an in-process run,
+rows and the building of each (numpy), and sends back the peaks (numpy). The chunk files are those of an in-process run,
 so --resume may continue with another backend.
+
+Every worker runs this stickslip: those there at the start are asked before any chunk runs;
+one that joins later checks the client's version against its own with each chunk, and a
+mismatch ends the run (its chunks on disk kept, for --resume) instead of mixing two engines.
 
 Taichi on a worker: ti.init and every launch on one thread of its own (the first launch must
 run on the thread that called ti.init), with as many CPU threads as the worker has; Dask starts
@@ -13,6 +17,7 @@ its worker processes by spawn, never by fork, so nothing forks after ti.init.
 from __future__ import annotations
 
 import contextlib
+import functools
 import hashlib
 import io
 import json
@@ -25,12 +30,12 @@ from importlib import metadata
 from pathlib import Path
 
 import distributed
+import numpy as np
 
-from kernels.batch import Batch, PackedRecords, run_batch
+from kernels.batch import Batch
 
-from ..buildings import G
 from ..errors import InputError
-from .run import ClusterLost, batch_of
+from .run import ClusterLost, batch_of, launch
 
 CONNECT_SECONDS = 5  # to reach the scheduler, and again for its first worker
 
@@ -46,6 +51,7 @@ class Cluster:
         return Chunks(self, engine)
 
 
+@functools.cache  # an installation does not change under a running process
 def stickslip_version() -> str:
     """The package version and a digest of the engine's source: two workers with the same
     digest compute the same peaks from the same rows."""
@@ -73,9 +79,10 @@ class Chunks:
     def __enter__(self) -> "Chunks":
         try:
             self.client = self._stack.enter_context(_client(self.cluster))
-            _check_workers(self.client, self.address)
+            self.version = _check_workers(self.client, self.address)
             self.client.register_plugin(TaichiCache(), name="stickslip-taichi-cache")
-            self._shared = self.client.scatter(self.engine.packed, broadcast=True)
+            self._shared = self.client.scatter((self.engine.systems, self.engine.packed),
+                                               broadcast=True)
         except BaseException:
             self._stack.close()
             raise
@@ -94,8 +101,8 @@ class Chunks:
     def frames(self, parts: list, keep=None):
         """Each part of the plan with its peaks, in the order the chunks arrive (keep: for
         the in-process launches; a chunk on the cluster arrives whole or not at all)."""
-        futures = {self.client.submit(chunk_peaks, self._shared,
-                                      *batch_of(self.engine.building, rows), pure=False): rows
+        futures = {self.client.submit(chunk_peaks, self._shared, *batch_of(rows), self.version,
+                                      pure=False): rows
                    for rows in parts}
         try:
             for future in distributed.as_completed(futures):
@@ -104,6 +111,8 @@ class Chunks:
                 except (OSError, distributed.client.FutureCancelledError) as exc:
                     raise ClusterLost(f"lost the Dask scheduler at {self.address} "
                                       f"({type(exc).__name__})") from None
+                except OtherVersion as exc:
+                    raise ClusterLost(str(exc)) from None
                 self.engine.seconds += seconds
                 yield self.engine.frame(futures[future], peaks)
         finally:
@@ -149,8 +158,9 @@ def _address_in(path: str) -> str:
                          source="--scheduler-file") from None
 
 
-def _check_workers(client: distributed.Client, address: str) -> None:
-    """At least one worker, and every worker runs this stickslip: refused before any chunk."""
+def _check_workers(client: distributed.Client, address: str) -> str:
+    """At least one worker, and every worker runs this stickslip: refused before any chunk.
+    Returns this stickslip's version."""
     try:
         client.wait_for_workers(1, timeout=CONNECT_SECONDS)
     except TimeoutError:
@@ -167,6 +177,7 @@ def _check_workers(client: distributed.Client, address: str) -> None:
             raise InputError(f"worker {worker} runs stickslip {version}, this client "
                              f"{ours}; install the same version on every worker",
                              source="--scheduler")
+    return ours
 
 
 # --- on a worker -----------------------------------------------------------------------------
@@ -175,15 +186,26 @@ _taichi: ThreadPoolExecutor | None = None  # this worker process's Taichi thread
 _taichi_lock = threading.Lock()
 
 
-def chunk_peaks(packed: PackedRecords, systems: list, batch: Batch) -> tuple[dict, float]:
-    """A chunk's peaks and the seconds of its launch, on the worker's Taichi thread."""
+class OtherVersion(RuntimeError):
+    """This worker runs another stickslip than the client that sent the chunk."""
+
+
+def chunk_peaks(shared: tuple, batch: Batch, building: np.ndarray,
+                version: str) -> tuple[dict, float]:
+    """A chunk's peaks and the seconds of its launch, on the worker's Taichi thread; refused
+    by a worker that runs another stickslip than the client's `version` (one that joined
+    after the client checked the workers)."""
+    if stickslip_version() != version:
+        raise OtherVersion(f"worker {distributed.get_worker().address} joined running "
+                           f"stickslip {stickslip_version()}, this client {version}; install "
+                           "the same version on every worker")
     global _taichi
     with _taichi_lock:
         if _taichi is None:
             threads = distributed.get_worker().state.nthreads
             _taichi = ThreadPoolExecutor(1, thread_name_prefix="taichi")
             _taichi.submit(_init_taichi, threads).result()
-    return _taichi.submit(_launch, packed, systems, batch).result()
+    return _taichi.submit(_launch, shared, batch, building).result()
 
 
 class TaichiCache(distributed.WorkerPlugin):
@@ -203,7 +225,8 @@ def _init_taichi(threads: int) -> None:
         ensure_taichi(threads=threads)
 
 
-def _launch(packed: PackedRecords, systems: list, batch: Batch) -> tuple[dict, float]:
+def _launch(shared: tuple, batch: Batch, building: np.ndarray) -> tuple[dict, float]:
+    systems, packed = shared
     start = time.perf_counter()
-    peaks = run_batch(systems, packed, batch, g=G).peaks
+    peaks = launch(systems, packed, batch, building).peaks
     return peaks, time.perf_counter() - start
