@@ -35,8 +35,9 @@ from .motions.records import G_STANDARD, PLAUSIBLE_PGA_G, Record, find_record  #
 from .paper import reproduce as paper  # noqa: E402
 from .study import cli as cli_study  # noqa: E402
 from .runs import (  # noqa: E402
-    BENCH_BUILDING, BENCH_DURATION, BENCH_RECORD, CASE_COLUMNS, PGA_LIMIT, LaunchReport,
-    SimulationParams, benchmark, blame, parse_cases, read_cases, run_single, simulate)
+    BENCH_BUILDING, BENCH_DURATION, BENCH_FAMILY, BENCH_RECORD, CASE_COLUMNS, PGA_LIMIT,
+    LaunchReport, SimulationParams, benchmark, benchmark_buildings, blame, parse_cases,
+    read_cases, run_single, simulate)
 
 # (column, label, unit) of the single-run table
 PEAK_LINES = (
@@ -116,6 +117,10 @@ def _parser() -> argparse.ArgumentParser:
                        help="simulations per model checked against the reference solver "
                             "(default %(default)s)")
     bench.add_argument("--seed", type=int, default=0, help="random seed (default %(default)s)")
+    bench.add_argument("--buildings", action="store_true",
+                       help="the rate with a random building in every simulation (storey "
+                            "stiffnesses, masses and damping drawn around the paper's) "
+                            "against one shared building, side by side")
     bench.add_argument("--json", action="store_true", help="one JSON object per model")
     bench.set_defaults(command=_bench)
     paper_cmd = commands.add_parser(
@@ -334,6 +339,8 @@ def _count_of(n: int, noun: str, plural: str = "s") -> str:
 def _bench(args) -> None:
     with blame("--record", "record"):  # a record not found is refused before the header
         record = find_record(args.record)
+    if args.buildings:
+        return _bench_buildings(args, record)
     if not args.json:
         print(f"{BENCH_BUILDING}, first {BENCH_DURATION:g} s of {record.stem}, {args.n} "
               f"simulations per model, segments of {DEFAULT_SEGMENT:g} s (engine default), "
@@ -344,6 +351,22 @@ def _bench(args) -> None:
         result = benchmark(model, n=args.n, check=args.check, record=str(record),
                            seed=args.seed)
         print(json.dumps(_json_safe(result)) if args.json else _bench_line(result), flush=True)
+
+
+def _bench_buildings(args, record) -> None:
+    if not args.json:
+        family = ", ".join(f"{k} U({lo:g}, {hi:g})" for k, (lo, hi) in BENCH_FAMILY.items())
+        print(f"{BENCH_BUILDING}, first {BENCH_DURATION:g} s of {record.stem}, {args.n} "
+              f"simulations per model, seed {args.seed}: one shared building against a "
+              f"building of its own in every simulation ({family})")
+        print(f"{'model':<6}{'n':>8}{'shared sims/s':>15}{'own sims/s':>12}{'ratio':>7}"
+              f"{'systems_s':>11}")
+    for model in BENCH_MODELS:
+        r = benchmark_buildings(model, n=args.n, record=str(record), seed=args.seed)
+        print(json.dumps(r) if args.json else
+              f"{r['model']:<6}{r['n']:>8}{r['shared_sims_per_s']:>15.0f}"
+              f"{r['own_sims_per_s']:>12.0f}{r['own_sims_per_s'] / r['shared_sims_per_s']:>7.2f}"
+              f"{r['systems_s']:>11.2f}", flush=True)
 
 
 def _bench_line(r: dict) -> str:

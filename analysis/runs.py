@@ -22,11 +22,11 @@ from typing import Callable
 import numpy as np
 import pandas as pd
 
-from kernels.batch import Batch, PackedRecords, run_batch
+from kernels.batch import Batch, PackedRecords, PackedSystems, run_batch
 from kernels.engine import MAX_EVENTS_PER_SEGMENT
 from kernels.friction import MODELS
 
-from .buildings import ISOLATORS, G, Building, engine_systems, load_building
+from .buildings import ISOLATORS, G, Building, engine_systems, family_member, load_building
 from .errors import InputError, read_text
 from .motions.records import G_STANDARD, Record, find_record, read_record, split_channel
 from .reference import reference_response
@@ -395,14 +395,17 @@ def _launch(launch: _Launch, cases: list[SimulationParams], history: tuple[int, 
     b = launch.building
     systems = engine_systems(b)
     packed = PackedRecords.pack([(r.acc, r.dt) for r in launch.records])
-    chosen = [cases[row] for row in launch.rows]
-    column = lambda f: np.array([getattr(p, f) for p in chosen], dtype=float)  # noqa: E731
-    batch = Batch(model=np.array([MODELS[p.model] for p in chosen], dtype=np.int32),
-                  mu_d=column("mu_d"), mu_s=column("mu_s"), v_s=column("v_s"),
-                  delta=column("delta"), record=np.array(launch.record_of_row, dtype=np.int32),
-                  scale=column("scale"))
+    batch = _batch([cases[row] for row in launch.rows], launch.record_of_row)
     wanted = [j for j, row in enumerate(launch.rows) if row in history]
     return run_batch(systems, packed, batch, g=G, history=wanted)
+
+
+def _batch(chosen: list[SimulationParams], record_of_row: list[int]) -> Batch:
+    column = lambda f: np.array([getattr(p, f) for p in chosen], dtype=float)  # noqa: E731
+    return Batch(model=np.array([MODELS[p.model] for p in chosen], dtype=np.int32),
+                 mu_d=column("mu_d"), mu_s=column("mu_s"), v_s=column("v_s"),
+                 delta=column("delta"), record=np.array(record_of_row, dtype=np.int32),
+                 scale=column("scale"))
 
 
 def _case(params: SimulationParams, record: Record, building: Building) -> dict:
@@ -453,6 +456,41 @@ def benchmark(model: str, *, n: int, check: int, record: str = BENCH_RECORD,
             "run_s": run_s, "max_rel_err": max(errors, default=math.nan),
             "check_n": len(errors), "check_s": time.perf_counter() - start,
             "building": BENCH_BUILDING, "record": done.records[0].name,
+            "duration": BENCH_DURATION, "seed": seed}
+
+
+# the random buildings of benchmark_buildings: factors on the paper's building
+BENCH_FAMILY = {"stiffness_factor": (0.7, 1.3), "mass_factor": (0.8, 1.2),
+                "damping_ratio": (0.02, 0.08)}
+
+
+def benchmark_buildings(model: str, *, n: int, record: str = BENCH_RECORD,
+                        seed: int = 0) -> dict:
+    """Engine throughput with a building of its own in every simulation (the paper's
+    building, each of BENCH_FAMILY drawn uniformly: one kernel, the buildings on its
+    building axis) against the same cases on one shared building, each a launch of its own
+    after the kernel is compiled (or loaded); systems_s: making and packing the n buildings'
+    phase systems."""
+    rng = np.random.default_rng(seed)
+    cases = bench_cases(model, n, record, rng)
+    first = simulate(cases[:1])  # compiles (or loads) the kernel
+    base, packed = first.buildings[0], PackedRecords.pack([(first.records[0].acc,
+                                                            first.records[0].dt)])
+    batch = _batch(cases, [0] * n)
+    start = time.perf_counter()
+    members = [family_member(base, **{k: float(rng.uniform(*r)) for k, r in BENCH_FAMILY.items()})
+               for _ in range(n)]
+    systems = PackedSystems.pack([engine_systems(b) for b in members])
+    systems_s = time.perf_counter() - start
+    seconds = {}
+    for name, on, each in (("shared", engine_systems(base), batch),
+                           ("own", systems, replace(batch, building=np.arange(n)))):
+        start = time.perf_counter()
+        run_batch(on, packed, each, g=G)
+        seconds[name] = time.perf_counter() - start
+    return {"model": model, "n": n, "shared_sims_per_s": n / seconds["shared"],
+            "own_sims_per_s": n / seconds["own"], "systems_s": systems_s,
+            "building": BENCH_BUILDING, "record": first.records[0].name,
             "duration": BENCH_DURATION, "seed": seed}
 
 

@@ -151,6 +151,18 @@ def test_bench_json_reports_each_model_and_its_error_against_the_reference(elcen
         assert 0 < line["max_rel_err"] < 3e-4, line
 
 
+def test_bench_buildings_prints_both_rates_side_by_side(elcentro, capsys):
+    assert cli(["bench", "--record", elcentro, "--n", 3, "--buildings"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert "one shared building against a building of its own in every simulation" in out[0]
+    assert out[1].split() == ["model", "n", "shared", "sims/s", "own", "sims/s", "ratio",
+                              "systems_s"]
+    for line, model in zip(out[2:], ("FM1", "FM2", "FM3"), strict=True):
+        name, n, shared, own, ratio, _ = line.split()
+        assert (name, n) == (model, "3") and float(ratio) == pytest.approx(
+            float(own) / float(shared), rel=0.02, abs=0.01)  # of the rates as printed
+
+
 # --- bad input: exit code 2, one line naming the field or file and the value -------------------
 
 def assert_refused(argv, capsys, *fragments):
