@@ -35,8 +35,9 @@ from .motions.records import G_STANDARD, PLAUSIBLE_PGA_G, Record, find_record  #
 from .paper import reproduce as paper  # noqa: E402
 from .study import cli as cli_study  # noqa: E402
 from .runs import (  # noqa: E402
-    BENCH_BUILDING, BENCH_DURATION, BENCH_RECORD, CASE_COLUMNS, PGA_LIMIT, LaunchReport,
-    SimulationParams, benchmark, blame, parse_cases, read_cases, run_single, simulate)
+    BENCH_BUILDING, BENCH_DURATION, BENCH_FAMILY, BENCH_RECORD, CASE_COLUMNS, PGA_LIMIT,
+    LaunchReport, SimulationParams, benchmark, benchmark_buildings, blame, parse_cases,
+    read_cases, run_single, simulate)
 
 # (column, label, unit) of the single-run table
 PEAK_LINES = (
@@ -116,6 +117,10 @@ def _parser() -> argparse.ArgumentParser:
                        help="simulations per model checked against the reference solver "
                             "(default %(default)s)")
     bench.add_argument("--seed", type=int, default=0, help="random seed (default %(default)s)")
+    bench.add_argument("--buildings", action="store_true",
+                       help="the rate with a random building in every simulation (storey "
+                            "stiffnesses, masses and damping drawn around the paper's) "
+                            "against one shared building, side by side")
     bench.add_argument("--json", action="store_true", help="one JSON object per model")
     bench.set_defaults(command=_bench)
     paper_cmd = commands.add_parser(
@@ -166,7 +171,12 @@ def _add_case_flags(parser: argparse.ArgumentParser) -> None:
     d = SimulationParams()
     add = parser.add_argument
     add("--building", default=d.building, help="preset (paper-4story[:m_b=470], "
-        "paper-sdof:T=0.5, rigid-block[:m=1000]) or building TOML file (default %(default)s)")
+        "paper-sdof:T=0.5, rigid-block[:m=1000], each with ,R=<radius m> for a friction "
+        "pendulum) or building TOML file (default %(default)s)")
+    add("--isolator", help="flat or pendulum (default: the building's; a pendulum needs "
+        "a radius)")
+    add("--radius", type=float, help="friction pendulum radius (m); alone it makes the "
+        "isolator a pendulum")
     add("--record", help="record file path, or a record name looked up in STICKSLIP_RECORDS "
         "then records/ (required)")
     add("--dt", type=float, help="time step (s) of a record file that states none (one that "
@@ -182,7 +192,7 @@ def _add_case_flags(parser: argparse.ArgumentParser) -> None:
     add("--mu-d", type=float, default=d.mu_d, help="dynamic friction coefficient "
         "(default %(default)s)")
     add("--mu-s", type=float, help="static (breakaway) coefficient, required for FM2 and FM3; "
-        "FM1 uses mu_d")
+        "FM1 uses mu_d; FM3 with mu_s < mu_d: friction rising with speed (Constantinou)")
     add("--v-s", type=float, default=d.v_s, help="Stribeck velocity (m/s), FM3 "
         "(default %(default)s)")
     add("--delta", type=float, default=d.delta, help="Stribeck exponent, FM3 "
@@ -248,7 +258,7 @@ def _what_ran(p: SimulationParams, r: Record, b: Building, pga_g: float) -> str:
              f", whole record PGA {p.scale * r.record_pga / G_STANDARD:.6g} g")
     return (f"{b.name} ({_count_of(b.n, 'storey')}) on {record} (dt {r.dt:g} s, units {r.units} "
             f"assumed, PGA {pga_g:.6g} g at scale {p.scale:g}{whole}), "
-            f"{r.duration:g} s, {_model_text(p)}")
+            f"{r.duration:g} s, {b.describe_isolator()}, {_model_text(p)}")
 
 
 def _model_text(p: SimulationParams) -> str:
@@ -329,6 +339,8 @@ def _count_of(n: int, noun: str, plural: str = "s") -> str:
 def _bench(args) -> None:
     with blame("--record", "record"):  # a record not found is refused before the header
         record = find_record(args.record)
+    if args.buildings:
+        return _bench_buildings(args, record)
     if not args.json:
         print(f"{BENCH_BUILDING}, first {BENCH_DURATION:g} s of {record.stem}, {args.n} "
               f"simulations per model, segments of {DEFAULT_SEGMENT:g} s (engine default), "
@@ -339,6 +351,22 @@ def _bench(args) -> None:
         result = benchmark(model, n=args.n, check=args.check, record=str(record),
                            seed=args.seed)
         print(json.dumps(_json_safe(result)) if args.json else _bench_line(result), flush=True)
+
+
+def _bench_buildings(args, record) -> None:
+    if not args.json:
+        family = ", ".join(f"{k} U({lo:g}, {hi:g})" for k, (lo, hi) in BENCH_FAMILY.items())
+        print(f"{BENCH_BUILDING}, first {BENCH_DURATION:g} s of {record.stem}, {args.n} "
+              f"simulations per model, seed {args.seed}: one shared building against a "
+              f"building of its own in every simulation ({family})")
+        print(f"{'model':<6}{'n':>8}{'shared sims/s':>15}{'own sims/s':>12}{'ratio':>7}"
+              f"{'systems_s':>11}")
+    for model in BENCH_MODELS:
+        r = benchmark_buildings(model, n=args.n, record=str(record), seed=args.seed)
+        print(json.dumps(r) if args.json else
+              f"{r['model']:<6}{r['n']:>8}{r['shared_sims_per_s']:>15.0f}"
+              f"{r['own_sims_per_s']:>12.0f}{r['own_sims_per_s'] / r['shared_sims_per_s']:>7.2f}"
+              f"{r['systems_s']:>11.2f}", flush=True)
 
 
 def _bench_line(r: dict) -> str:
@@ -431,8 +459,8 @@ def _crosscheck(args) -> None:
 def _opensees_model_text(check: xcheck.Crosscheck) -> None:
     """What OpenSees ran: bearing, friction, weight, integrator, damping, each setting."""
     b = check.building
-    radius = xcheck.pendulum_radius(b)
-    bearing = "flatSliderBearing" if radius is None else f"singleFPBearing R={radius:g} m"
+    bearing = ("flatSliderBearing" if b.isolator == "flat" else
+               f"singleFPBearing R={b.radius:g} m")
     damping = (f", the engine's {100 * b.damping_ratio:g} % fixed-base modal damping as "
                "dashpots") if b.n else ""
     print(f"OpenSees {xcheck.opensees_version()}: {bearing}, frictionModel "

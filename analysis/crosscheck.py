@@ -102,12 +102,6 @@ def rest_friction(friction: tuple) -> float:
     return friction[1]
 
 
-def pendulum_radius(b: Building) -> float | None:
-    """R of a friction pendulum, None for a flat slider. Buildings grow the isolator
-    fields with issue 15's engine; one made before them is a flat slider."""
-    return b.radius if getattr(b, "isolator", "flat") == "pendulum" else None
-
-
 def dashpots(b: Building) -> list[tuple[int, int, float]]:
     """(i, j, c_ij): the dashpots between nodes i < j (0 the base, k floor k) whose network
     has the engine's damping matrix C = T^T C_f T in ground-relative coordinates."""
@@ -151,14 +145,14 @@ def opensees_version() -> str:
 
 
 def run_opensees(b: Building, acc: np.ndarray, dt: float, friction: tuple,
-                 settings: Settings, radius: float | None = None) -> OpenSeesRun:
-    """The building on a flat slider (radius None) or a friction pendulum of that radius
+                 settings: Settings) -> OpenSeesRun:
+    """The building on its isolator (a flat slider, or a friction pendulum of its radius)
     under the ground acceleration acc (m/s^2, sampled at dt, linear in between), the peaks
     read at every analysis step."""
     ops = _opensees()
     start = time.perf_counter()
     kinit = settings.kinit(rest_friction(friction), b.total_mass * G)
-    _build(ops, b, friction, kinit, radius)
+    _build(ops, b, friction, kinit)
     step = dt / settings.steps
     history, failed_at = _integrate(ops, b.n, acc, dt, settings.steps)
     peaks = {} if failed_at is not None else _peaks(*history)
@@ -166,7 +160,7 @@ def run_opensees(b: Building, acc: np.ndarray, dt: float, friction: tuple,
                        time.perf_counter() - start, failed_at)
 
 
-def _build(ops, b: Building, friction: tuple, kinit: float, radius: float | None) -> None:
+def _build(ops, b: Building, friction: tuple, kinit: float) -> None:
     """Nodes 0 (ground), 1 (base), 2.. (floors), all at the origin; horizontal DOFs free,
     the base's vertical DOF free on the bearing's axial spring and loaded by the weight."""
     ops.wipe()
@@ -183,8 +177,8 @@ def _build(ops, b: Building, friction: tuple, kinit: float, radius: float | None
     ops.uniaxialMaterial("Elastic", 1, weight / 1e-6)  # axial: 1 um under the weight
     ops.uniaxialMaterial("Elastic", 2, 1.0)            # rotation, fixed at both ends
     ops.frictionModel(friction[0], 1, *friction[1:])
-    bearing = ("flatSliderBearing", 1, 0, 1, 1) if radius is None else \
-        ("singleFPBearing", 1, 0, 1, 1, radius)
+    bearing = ("flatSliderBearing", 1, 0, 1, 1) if b.isolator == "flat" else \
+        ("singleFPBearing", 1, 0, 1, 1, b.radius)
     # local x (axial) up, local y along the ground's motion
     # The pendulum iterates on its normal force N (it takes the shear force's share qb u / R)
     # to an absolute tolerance, 1e-8 N by default: below the round-off of kInit u at a fine
@@ -274,6 +268,6 @@ def crosscheck(params: SimulationParams, settings: str) -> Crosscheck:
     done = simulate([params], progress=launches.append)
     b, record = done.buildings[0], done.records[0]
     acc = record.acc * params.scale
-    runs = [run_opensees(b, acc, record.dt, friction, s, pendulum_radius(b)) for s in chosen]
+    runs = [run_opensees(b, acc, record.dt, friction, s) for s in chosen]
     return Crosscheck(params, b, record, friction, done.table.iloc[0].to_dict(),
                       launches[0].seconds, runs)

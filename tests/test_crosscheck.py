@@ -104,8 +104,9 @@ def test_friction_pendulum_peak_against_its_energy_balance():
     on 0.56 m), so 1e-6."""
     pytest.importorskip("openseespy.opensees")
     R, mu, a0 = 2.0, 0.05, 0.2 * G
-    run = xc.run_opensees(rigid_block(1000.0), _constant_push(a0, 2.0), 0.01,
-                          ("Coulomb", mu), xc.SETTINGS["fine"], radius=R)
+    block = rigid_block(1000.0).on("pendulum", R, "test")
+    run = xc.run_opensees(block, _constant_push(a0, 2.0), 0.01, ("Coulomb", mu),
+                          xc.SETTINGS["fine"])
 
     def work_left(u):  # per unit mass: the bearing's work G R int (mu + x) / (1 - mu x - x^2)
         return G * R * quad(lambda x: (mu + x) / (1 - mu * x - x * x), 0, u / R)[0] - a0 * u
@@ -164,3 +165,18 @@ def test_fine_opensees_agrees_with_the_engine_stribeck_4story(elcentro):
     assert peaks["base_disp_max"] == pytest.approx(check.row["base_disp_max"], rel=1.5e-3)
     for q in ("top_disp_max", "top_acc_max", "drift_max"):
         assert peaks[q] == pytest.approx(check.row[q], rel=4e-4), q
+
+
+def test_fine_opensees_agrees_with_the_engine_rising_law_pendulum(elcentro):
+    """The paper's SDOF (T = 0.5 s) on a friction pendulum of R = 2 m, first 10 s of El Centro,
+    FM3 with friction rising from mu_s 0.03 at rest to mu_d 0.06 (singleFPBearing,
+    VelDependent muSlow 0.03, muFast 0.06): measured at the fine settings 8.3e-5 on the base
+    displacement, 7.5e-4 on the floor peaks; so 4e-4 and 3e-3."""
+    pytest.importorskip("openseespy.opensees")
+    check = xc.crosscheck(SimulationParams(record=str(elcentro), building="paper-sdof:T=0.5,R=2.0",
+                                           duration=10.0, model="FM3", mu_d=0.06, mu_s=0.03),
+                          "fine")
+    peaks = check.opensees[0].peaks
+    assert peaks["base_disp_max"] == pytest.approx(check.row["base_disp_max"], rel=4e-4)
+    for q in ("top_disp_max", "top_acc_max", "drift_max"):
+        assert peaks[q] == pytest.approx(check.row[q], rel=3e-3), q

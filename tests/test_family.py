@@ -1,15 +1,18 @@
 """Studies over families of buildings: the rules that make each building, the sampled and
 swept parameters in the plan, and a sweep against separate studies of its points."""
 import math
+import os
 import re
 import textwrap
+from dataclasses import replace
 
 import numpy as np
 import pandas as pd
 import pytest
 from scipy import linalg, stats
 
-from analysis.buildings import family_member, fundamental_period, paper_4story, paper_sdof
+from analysis.buildings import (G, engine_systems, family_member, fundamental_period,
+                                load_building, paper_4story, paper_sdof)
 from analysis.cli import main
 from analysis.errors import InputError
 from analysis.study.config import buildings_of, load_records, parse_study, plan
@@ -233,14 +236,18 @@ def test_bad_building_and_hazard_keys_are_refused(tmp_path, old, new, fragment):
         study_of(tmp_path, STUDY.replace(old, new))
 
 
-def test_building_distributions_past_the_launch_limit_are_refused(tmp_path):
+def test_building_distributions_count_their_buildings_in_memory(tmp_path, monkeypatch):
+    # 21 600 buildings (one per record, level and sample) need 10 kB each on top of the
+    # 64 800 simulations' 350 B: 239 MB, refused on a machine of 205 MB; the simulations
+    # alone (22.7 MB) would pass
     text = STUDY.replace("T = 0.5", 'T = 0.5\nstiffness_factor = { dist = "lognormal", '
                          'median = 1.0, cov = 0.1 }').replace("samples = 4", "samples = 1200")
-    study = study_of(tmp_path, text)
+    pages = {"SC_PHYS_PAGES": 50_000, "SC_PAGE_SIZE": 4096}
+    monkeypatch.setattr(os, "sysconf", pages.__getitem__)
     with pytest.raises(InputError, match=re.escape(
-            "[building]: stiffness_factor: a building distribution draws a building per "
-            "record, level, friction sample and sweep point, 21,600 here")):
-        plan(study, load_records(study))
+            "[friction]: 64,800 simulations of 21,600 buildings need about 239 MB of memory "
+            "and this machine has 205 MB")):
+        study_of(tmp_path, text)
 
 
 def test_a_hazard_file(tmp_path):
@@ -256,3 +263,40 @@ def test_a_hazard_file(tmp_path):
     with pytest.raises(InputError, match=re.escape("curve.csv: row 2, column rate: 'x' is not "
                                                    "a number")):
         study_of(tmp_path, text)
+
+
+def test_a_batch_of_mixed_buildings_equals_each_building_alone():
+    """study.run.launch runs a batch whose simulations each name their building as one
+    launch per storey count and isolator, the buildings on the engine's building axis. Every
+    output of every simulation must be bit for bit what a launch of its building alone gives
+    (the kernel reads a simulation's building by its index: nothing is shared between them).
+    Buildings of 4 and 1 storeys, on flat sliders and pendulums, and a rigid block, shuffled."""
+    from kernels.batch import Batch, PackedRecords, run_batch
+    from kernels.friction import MODELS
+    from analysis.study.run import launch
+    base = paper_4story()
+    buildings = [base, family_member(base, mass_factor=1.2, damping_ratio=0.03),
+                 family_member(base, stiffness_factor=0.8, radius=2.0), base.on("pendulum", 3.0, "t"),
+                 paper_sdof(0.5), family_member(paper_sdof(0.4), radius=1.5),
+                 load_building("rigid-block")]
+    systems = [engine_systems(b) for b in buildings]
+    t = np.arange(0.0, 6.0, 0.01)
+    packed = PackedRecords.pack([(3.0 * np.sin(2 * np.pi * t) * np.exp(-0.3 * t), 0.01),
+                                 (2.0 * np.sin(5.0 * t) * (t < 4), 0.01)])
+    rng = np.random.default_rng(3)
+    n = 70
+    building = rng.permutation(np.arange(n) % len(buildings))
+    mu_d = rng.uniform(0.03, 0.08, n)
+    batch = Batch(model=np.array([MODELS[m] for m in rng.choice(["FM1", "FM2", "FM3"], n)],
+                                 dtype=np.int32), mu_d=mu_d, mu_s=mu_d * rng.uniform(0.5, 2.0, n),
+                  v_s=np.full(n, 0.0423), delta=np.full(n, 1.0),
+                  record=rng.integers(0, 2, n).astype(np.int32), scale=rng.uniform(0.5, 1.5, n))
+    batch = replace(batch, mu_s=np.where(batch.model == MODELS["FM2"], 1.5 * mu_d, batch.mu_s))
+    mixed = launch(systems, packed, batch, building).peaks
+    for b in range(len(buildings)):
+        at = np.flatnonzero(building == b)
+        alone = run_batch(systems[b], packed, Batch(**{
+            k: getattr(batch, k)[at] for k in ("model", "mu_d", "mu_s", "v_s", "delta",
+                                               "record", "scale")}), g=G).peaks
+        for name, values in alone.items():
+            np.testing.assert_array_equal(mixed[name][at], values, err_msg=f"{name}, building {b}")

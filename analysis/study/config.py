@@ -25,7 +25,8 @@ from ..motions.formats import UNIT_SPELLINGS, UNITS_HELP
 from ..motions.records import G_STANDARD, Record, find_record, read_record, split_channel
 from ..motions.stochastic import RezaeianDK, generate
 from ..motions.suites import fema_p695
-from ..runs import FRICTION_BOUNDS, MODEL_PARAMETERS, PGA_LIMIT, blame, require_plausible
+from ..runs import (FRICTION_BOUNDS, MODEL_PARAMETERS, PGA_LIMIT, RATIO_BOUNDS, blame,
+                    require_plausible)
 from . import family
 from .family import Family
 from .risk import Hazard
@@ -59,6 +60,9 @@ SA_PERIODS = (0.01, 10.0)
 # on disk, the report reads a few columns at a time: 218 B per row at 10 million). 26 B per
 # sample of a generated record (4 001 samples, tracemalloc).
 BYTES_PER_SIMULATION = 350
+# a building's phase systems and the Building, held by the client for the whole run:
+# measured 9.7 kB each for 20 000 of the 4-storey pendulum (RSS), so 10 kB
+BYTES_PER_BUILDING = 10_000
 BYTES_PER_GENERATED_SAMPLE = 26
 
 
@@ -205,7 +209,11 @@ def _require_memory(need: float, what: str, source: str, fewer: str) -> None:
 
 def _require_plan_fits(study: Study, records: int, source: str) -> None:
     n = _simulations(study, records)
-    _require_memory(n * BYTES_PER_SIMULATION, f"{_number(n)} simulations", source,
+    draws = records * len(study.intensity.levels) * study.friction.samples
+    buildings = family.building_count(study.family, draws)
+    _require_memory(n * BYTES_PER_SIMULATION + buildings * BYTES_PER_BUILDING,
+                    f"{_number(n)} simulations"
+                    + (f" of {_number(buildings)} buildings" if buildings > 1 else ""), source,
                     "samples, levels or records")
 
 
@@ -344,11 +352,14 @@ def _require_physical(key: str, dist: Distribution, models: tuple[str, ...], t: 
     distribution may end at a bound that excludes its value (a lognormal mu_d, or lower = 0):
     it draws the end of its support with probability 0 (u = 0 exactly, 1 in 2^53)."""
     bound = FRICTION_BOUNDS[key]
+    if key == "mu_ratio" and "FM2" not in models:  # FM3 alone may rise with speed (mu_s < mu_d)
+        bound = RATIO_BOUNDS["FM3"]
     low, _ = dist.support()
     if bound.admits(low) or (dist.kind != "fixed" and low == bound.least):
         return
     readers = ", ".join(m for m in models if key in MODEL_PARAMETERS[m])
-    why = f" (mu_s >= mu_d, for {readers})" if key == "mu_ratio" else f" (for {readers})"
+    why = (f" (mu_s >= mu_d, for {readers})" if key == "mu_ratio" and "FM2" in models
+           else f" (for {readers})")
     if dist.kind == "fixed":
         raise InputError(f"{key} = {low!r} must be {bound}{why}", source=t.source)
     raise InputError(f"{dist} takes values down to {low:g}, and {key} must be {bound}{why}; "
@@ -449,7 +460,6 @@ def _draws(study: Study, n: int) -> pd.DataFrame:
     """The friction samples and, in the same hypercube, the building distributions' draws:
     one row per record, level and friction sample."""
     f = study.friction
-    family.check_count(study.family, n, f"{study.source} [building]")
     return sample(f.distributions, n, f.sampling, f.seed, then=study.family.sampled)
 
 

@@ -1,6 +1,7 @@
 """A study's buildings: one base building (a preset or a file) and the family around it.
 
-Each building parameter of [building] is a number (fixed), a list (a sweep: every value is a
+Each building parameter of [building] (radius too: the building on a friction pendulum of
+that radius) is a number (fixed), a list (a sweep: every value is a
 complete study of its own inside the run, crossed with the other sweeps) or a distribution
 (the forms of [friction], drawn in the same Latin hypercube as the friction parameters, one
 value per record, level and friction sample, shared by its models). buildings.family_member
@@ -17,31 +18,28 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..buildings import (Building, base_ratio, family_member, fundamental_period, load_building,
-                         paper_sdof)
+from ..buildings import (ISOLATORS, Building, base_ratio, family_member, fundamental_period,
+                         load_building, paper_sdof)
 from ..errors import InputError
 from ..runs import Bound
 from .sampling import Distribution
-from .toml_table import Table
+from .toml_table import Table, one_of
 
 # parameter -> where it is physical (damping_ratio also below 1), in the order of the columns
 BOUNDS = {"storeys": Bound(1.0, inclusive=True), "T": Bound(0.0),
           "damping_ratio": Bound(0.0, inclusive=True), "stiffness_factor": Bound(0.0),
-          "mass_factor": Bound(0.0), "base_mass_ratio": Bound(0.0), "storey_height": Bound(0.0)}
+          "mass_factor": Bound(0.0), "base_mass_ratio": Bound(0.0), "radius": Bound(0.0),
+          "storey_height": Bound(0.0)}
 PARAMETERS = tuple(BOUNDS)
 ENGINE_PARAMETERS = PARAMETERS[:-1]  # storey_height only divides the drift
 STOREY_RULES = ("T", "storeys", "damping_ratio", "stiffness_factor", "mass_factor",
                 "base_mass_ratio")  # what a building without storeys (rigid-block) refuses
 # The plan's columns of each simulation's building: its index in the study's list, then the
 # values it ran with (T: the requested period, else the nominal building's own; period: the
-# fundamental period as simulated, after stiffness_factor).
+# fundamental period as simulated, after stiffness_factor; radius: the pendulum's, NaN on a
+# flat slider).
 COLUMNS = ("building", "storeys", "T", "period", "damping_ratio", "stiffness_factor",
-           "mass_factor", "base_mass_ratio", "storey_height")
-# Until the engine takes a building per simulation, each distinct building is its own launch.
-# Measured on 2 cores (4 storeys, 1 200 buildings of 3 simulations each): 0.7 ms to make each
-# building's phase systems and 0.3 ms of launch overhead each, so 20 000 buildings add about
-# 20 s to a study; more are refused rather than run slowly.
-MAX_BUILDINGS = 20_000
+           "mass_factor", "base_mass_ratio", "radius", "storey_height")
 SDOF = "paper-sdof"  # the preset whose T is its parameter
 
 Value = float | tuple | Distribution  # fixed, a sweep, a distribution
@@ -51,6 +49,8 @@ Value = float | tuple | Distribution  # fixed, a sweep, a distribution
 class Family:
     spec: str                       # the base building, for load_building
     values: dict[str, Value]        # the parameters given, by name
+    isolator: str | None = None     # [building] isolator; None: the base's (a radius alone
+    #                                 makes a pendulum)
 
     def kind(self, key: str) -> str | None:
         v = self.values.get(key)
@@ -88,13 +88,22 @@ class Family:
             p["storeys"] = int(p["storeys"])
         # paper-sdof is made at its T (the period rule then leaves it as it is)
         base = paper_sdof(p["T"]) if self.spec == SDOF else _base(self.spec)
-        return family_member(base, **p)
+        return family_member(base, isolator=self.isolator, **p)
 
     def __str__(self) -> str:
         """'paper-4story; T = [0.3, 0.6], stiffness_factor ~ lognormal(...)', for reports."""
         given = [f"{k} = {_show(self.values[k])}" if self.kind(k) != "distribution"
                  else f"{k} ~ {self.values[k]}" for k in PARAMETERS if k in self.values]
         return "; ".join([self.spec, *given])
+
+    def describe_isolator(self) -> str:
+        """'flat slider' or 'friction pendulum, radius (m) ...', for reports."""
+        if "radius" in self.values:
+            r = self.values["radius"]
+            return ("friction pendulum, radius (m) "
+                    + (str(r) if self.kind("radius") == "distribution" else _show(r)))
+        base = paper_sdof(1.0) if self.spec == SDOF else _base(self.spec)
+        return base.on(self.isolator, None, self.spec).describe_isolator()
 
 
 def _show(v) -> str:
@@ -109,13 +118,14 @@ def _base(spec: str) -> Building:
 
 # --- reading [building] ---------------------------------------------------------------------
 
-KEYS = ("preset", "file", *PARAMETERS)
+KEYS = ("preset", "file", "isolator", *PARAMETERS)
 
 
 def parse(t: Table, here: Path) -> Family:
     """The [building] table: a preset or a file, and the parameters of its family."""
     preset = t.get("preset", str, None)
     file = t.get("file", str, None)
+    isolator = t.get("isolator", str, None, one_of(*ISOLATORS))
     values = {k: _value(t, k) for k in PARAMETERS if k in t.data}
     t.done()
     if (preset is None) == (file is None):
@@ -136,9 +146,19 @@ def parse(t: Table, here: Path) -> Family:
         for key in STOREY_RULES:
             if key in values:
                 raise t.error(key, f"does not apply: {base.name} has no storeys")
-    family = Family(spec, values)
+    _check_isolator(isolator, values, base, t)
+    family = Family(spec, values, isolator)
     _check_members(family, t)
     return family
+
+
+def _check_isolator(isolator: str | None, values: dict, base: Building, t: Table) -> None:
+    """A radius is a pendulum's; a pendulum needs one (given, or the base building's)."""
+    if isolator == "flat" and "radius" in values:
+        raise t.error("radius", "is given with isolator = 'flat'; a radius is the pendulum's")
+    if isolator == "pendulum" and "radius" not in values and base.isolator != "pendulum":
+        raise InputError("isolator = 'pendulum' needs radius (m): a number, a sweep or a "
+                         "distribution", source=t.source)
 
 
 def _value(t: Table, key: str) -> Value:
@@ -208,19 +228,11 @@ def _check_members(family: Family, t: Table) -> None:
             raise InputError(why, source=t.source) from None
 
 
-def check_count(family: Family, draws: int, source: str) -> None:
-    """Refuse building distributions that would need more launches than MAX_BUILDINGS."""
-    engine_sampled = [k for k in family.sampled if k in ENGINE_PARAMETERS]
-    if not engine_sampled:
-        return
-    count = draws * len(family.points())
-    if count > MAX_BUILDINGS:
-        raise InputError(f"{', '.join(engine_sampled)}: a building distribution draws a building "
-                         f"per record, level, friction sample and sweep point, {count:,} here, "
-                         "and each "
-                         f"runs as a launch of its own until the engine takes a building per "
-                         f"simulation; at most {MAX_BUILDINGS:,} run so: give fewer samples, "
-                         "levels or records, or sweep the parameter instead", source=source)
+def building_count(family: Family, draws: int) -> int:
+    """The study's distinct buildings: one per draw and sweep point where an engine
+    parameter is a distribution, else one per sweep point."""
+    sampled = any(k in ENGINE_PARAMETERS for k in family.sampled)
+    return (draws if sampled else 1) * len(family.points())
 
 
 # --- the plan's buildings -------------------------------------------------------------------
@@ -267,5 +279,6 @@ def _columns(members: list[Building], params: dict, draws: pd.DataFrame) -> dict
             "T": given("T", nominal), "period": period, "damping_ratio": each(
                 lambda b: b.damping_ratio), "stiffness_factor": stiffness,
             "mass_factor": given("mass_factor", 1.0), "base_mass_ratio": each(base_ratio),
+            "radius": each(lambda b: b.radius if b.isolator == "pendulum" else math.nan),
             "storey_height": given("storey_height", math.nan)}
 

@@ -194,6 +194,7 @@ def _title_page(study: Study, manifest: dict, results):
              "buildings"  # (a run before building families has no column: one)
              + (f", {len(study.family.points())} sweep points (each a study of its own)"
                 if study.sweep else ""),
+             f"isolator      {study.family.describe_isolator()}",
              f"records       {len(records)}: " + "; ".join(sources),
              f"              {'whole records' if rs.duration is None else f'first {rs.duration:g} s'}",
              f"intensity     {_im_label(study)} at {', '.join(f'{x:g}' for x in i.levels)}",

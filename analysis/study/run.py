@@ -29,7 +29,7 @@ import numpy as np
 import pandas as pd
 import pyarrow.parquet as pq
 
-from kernels.batch import Batch, BatchResult, PackedRecords, run_batch
+from kernels.batch import Batch, BatchResult, PackedRecords, PackedSystems, run_batch
 from kernels.friction import MODELS
 
 from ..buildings import G, engine_systems
@@ -215,15 +215,20 @@ def batch_of(rows: pd.DataFrame) -> tuple[Batch, np.ndarray]:
 def launch(systems: list, packed: PackedRecords, batch: Batch, building: np.ndarray,
            history: Sequence[int] = ()) -> BatchResult:
     """The engine on a batch whose simulations each run building[i] (an index into systems):
-    one launch per building among them, the peaks put back in the batch's order. The one
-    place a study calls the engine: an engine that takes a building per simulation makes it
-    a single launch."""
+    one launch per storey count and isolator among them (a kernel each), its buildings
+    packed on the engine's building axis, the peaks put back in the batch's order. The one
+    place a study calls the engine."""
     peaks, histories, logged = {}, {}, set(history)
-    for b in np.unique(building):
-        at = np.flatnonzero(building == b)
-        part = Batch(**{name: getattr(batch, name)[at] for name in Batch.__dataclass_fields__})
+    used = np.unique(building)
+    kernels = np.array([(systems[b].n, systems[b].isolator) for b in used])
+    for kernel in np.unique(kernels, axis=0):
+        group = used[(kernels == kernel).all(axis=1)]
+        at = np.flatnonzero(np.isin(building, group))
+        part = Batch(**{name: getattr(batch, name)[at] for name in Batch.__dataclass_fields__
+                        if name != "building"}, building=np.searchsorted(group, building[at]))
         wanted = [j for j, i in enumerate(at) if i in logged]
-        done = run_batch(systems[b], packed, part, g=G, history=wanted)
+        done = run_batch(PackedSystems.pack([systems[b] for b in group]), packed, part, g=G,
+                         history=wanted)
         for name, values in done.peaks.items():
             peaks.setdefault(name, np.empty(len(batch), values.dtype))[at] = values
         histories.update({int(at[j]): h for j, h in done.histories.items()})
