@@ -57,6 +57,11 @@ class Bound:
 FRICTION_BOUNDS = {"mu_d": Bound(0.0), "mu_ratio": Bound(1.0, inclusive=True),
                    "v_s": Bound(0.0), "delta": Bound(0.0)}
 RATIO_BOUNDS = {"FM2": FRICTION_BOUNDS["mu_ratio"], "FM3": Bound(0.0)}
+# Friction rising with speed (FM3, mu_s < mu_d) with delta below this: after a slow breakaway
+# the base creeps far below round-off speed and the engine's collocation cannot follow it
+# (README, Engine: 409 m of base displacement at delta 0.3 on El Centro). Refused rather than
+# run to a suspect answer; 0.5 is the smallest delta tested against the reference solver.
+RISING_LAW_MIN_DELTA = 0.5
 # The friction parameters each model reads; the others are carried along but not checked.
 MODEL_PARAMETERS = {"fixed": (), "FM1": ("mu_d",), "FM2": ("mu_d", "mu_ratio"),
                     "FM3": ("mu_d", "mu_ratio", "v_s", "delta")}
@@ -117,6 +122,9 @@ class SimulationParams:
                                      f"{params.mu_d!r} for {model}", source=where("mu_s"))
             else:
                 _require(field, getattr(params, field), FRICTION_BOUNDS[field], where)
+        if model == "FM3" and params.mu_s < params.mu_d and params.delta < RISING_LAW_MIN_DELTA:
+            raise InputError(rising_law_refusal(f"delta = {params.delta!r}"),
+                             source=where("delta"))
         return params._isolator_checked(where)
 
     def _isolator_checked(self, where: Where) -> SimulationParams:
@@ -132,6 +140,13 @@ class SimulationParams:
                 raise InputError(f"radius = {self.radius!r} is given with isolator = 'flat'; "
                                  "a radius is the pendulum's", source=where("radius"))
         return replace(self, isolator=isolator)
+
+
+def rising_law_refusal(delta: str) -> str:
+    """delta: what is refused, e.g. 'delta = 0.3'."""
+    return (f"{delta} with mu_s < mu_d (friction rising with speed) must be >= "
+            f"{RISING_LAW_MIN_DELTA:g}: below it the engine cannot follow the base's creep after a "
+            "slow breakaway; use a larger delta, or mu_s >= mu_d")
 
 
 def _record_and_channel(record: str, channel, where: Where) -> dict:

@@ -25,7 +25,8 @@ from ..motions.formats import UNIT_SPELLINGS, UNITS_HELP
 from ..motions.records import G_STANDARD, Record, find_record, read_record, split_channel
 from ..motions.stochastic import RezaeianDK, generate
 from ..motions.suites import fema_p695
-from ..runs import (FRICTION_BOUNDS, MODEL_PARAMETERS, PGA_LIMIT, RATIO_BOUNDS, blame,
+from ..runs import (FRICTION_BOUNDS, MODEL_PARAMETERS, PGA_LIMIT, RATIO_BOUNDS,
+                    RISING_LAW_MIN_DELTA, blame, rising_law_refusal,
                     require_plausible)
 from . import family
 from .family import Family
@@ -343,6 +344,7 @@ def _friction(t: Table) -> Friction:
     t.done()
     for key in dict.fromkeys(k for m in models for k in MODEL_PARAMETERS[m]):
         _require_physical(key, distributions[key], models, t)
+    _require_followable(distributions, models, t)
     return Friction(models, distributions, sampling, samples, seed)
 
 
@@ -364,6 +366,21 @@ def _require_physical(key: str, dist: Distribution, models: tuple[str, ...], t: 
         raise InputError(f"{key} = {low!r} must be {bound}{why}", source=t.source)
     raise InputError(f"{dist} takes values down to {low:g}, and {key} must be {bound}{why}; "
                      f"truncate it with lower = {bound.least:g}", source=t.child(key))
+
+
+def _require_followable(distributions: dict, models: tuple[str, ...], t: Table) -> None:
+    """FM3 may draw friction rising with speed (mu_ratio < 1) and a delta below the smallest
+    the engine follows (runs.RISING_LAW_MIN_DELTA) together: refused, as `run` refuses the case."""
+    if "FM3" not in models:
+        return
+    ratio_low, _ = distributions["mu_ratio"].support()
+    delta = distributions["delta"]
+    delta_low, _ = delta.support()
+    if ratio_low < 1.0 and delta_low < RISING_LAW_MIN_DELTA:
+        what, where = ((f"delta = {delta_low!r}", t.source) if delta.kind == "fixed"
+                       else (f"delta ({delta}) down to {delta_low:g}", t.child("delta")))
+        raise InputError(f"{rising_law_refusal(what)} (mu_ratio draws down to {ratio_low:g})",
+                         source=where)
 
 
 def _limit_state(t: Table, study: Study) -> LimitState:
