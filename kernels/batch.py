@@ -9,9 +9,11 @@ import numpy as np
 from .engine import HISTORY, OUTPUTS, ensure_taichi, prepare_compile, simulate_kernel
 from .modal import PhaseSystems
 
-# Longest segment: 2 per step of a 0.02 s record, peaks within 1e-4 of the reference solver
-# (README, Engine). Records with dt <= 0.01 s run one segment per step.
-DEFAULT_SEGMENT = 0.01  # s
+# Longest segment: one per step of a 0.02 s record (the motion in closed form, peaks inside a
+# segment searched on it), peaks within 1e-4 of the reference solver (README, Engine). FM3's
+# collocated friction needs shorter slip segments: 2 per step of a 0.02 s record.
+DEFAULT_SEGMENT = 0.02  # s
+FM3_SLIP_SEGMENT = 0.01  # s
 
 
 def substeps_for(dt: np.ndarray, segment: float = DEFAULT_SEGMENT) -> np.ndarray:
@@ -134,6 +136,7 @@ def run_batch(systems: "PhaseSystems | Sequence[PhaseSystems] | PackedSystems",
         slots[sim] = slot
     per_record = (substeps_for(records.dt) if substeps is None
                   else np.full(len(records.dt), substeps, dtype=np.int32))
+    fm3_split = substeps_for(records.dt / per_record, FM3_SLIP_SEGMENT)
     # rows: every segment end, one more per event; 2x the segments is ample in practice
     logged = batch.record[list(history)]
     segments = (records.length[logged] - 1) * per_record[logged]
@@ -142,7 +145,7 @@ def run_batch(systems: "PhaseSystems | Sequence[PhaseSystems] | PackedSystems",
     hist_len = np.zeros(max(len(history), 1), dtype=np.int32)
     out = np.zeros((n_sim, len(OUTPUTS)))
     simulate_kernel(nd, nd + systems.isolator, systems.isolator, float(g), *systems.arrays,
-                    records.acc, records.offset, records.length, records.dt, per_record,
+                    records.acc, records.offset, records.length, records.dt, per_record, fm3_split,
                     *batch.arrays(), slots, out, hist, hist_len)
     peaks = {name: out[:, c].copy() for c, name in enumerate(OUTPUTS)}
     for name in ("transitions", "reversals", "anomalies"):

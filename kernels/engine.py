@@ -35,6 +35,11 @@ TIME_EPS = 1e-14  # s: a rest of a segment shorter than this is round-off, not t
 GRAZE = 1e-3  # an interior extremum of the phase signal this close to its threshold is checked
 STIFFNESS_TAU = 0.25  # FM3: largest |dF/dv| tau / m_b of a slip segment
 MIN_FRACTION = 1.0 / 64.0  # FM3: the shortest slip segment, as a fraction of a full one
+# an extremum of the cubic Hermite interpolant over a segment of 0.02 s is within 1.3e-3 of
+# the true one (the old engine's peaks at that segment measured against the reference solver)
+PEAK_MARGIN = 5e-3
+PEAK_NEWTON_STEPS = 3  # at most, on a peak inside a segment
+PEAK_RTOL = 1e-10  # a peak inside a segment: relative error left by its search
 
 
 @ti.func
@@ -43,7 +48,7 @@ def powers(n: ti.template(), floor: ti.template(), bi: ti.i32, C, m_t: ti.f64, p
     """Input, viscous and friction power and their time derivatives (for the corrected
     trapezoid rule). Relative-motion energy: input = -ug'' (m_t ub' + (M_f r)^T u')."""
     P_d, dP_d = 0.0, 0.0
-    for i in ti.static(range(n)):
+    for i in range(n):
         for j in ti.static(range(n)):
             P_d += x[n + i] * C[i, j] * x[n + j]
             dP_d += 2.0 * x[n + i] * C[i, j] * acc[j]
@@ -52,7 +57,7 @@ def powers(n: ti.template(), floor: ti.template(), bi: ti.i32, C, m_t: ti.f64, p
     P_f, dP_f = 0.0, 0.0
     if phase == SLIP:
         P_f, dP_f = F * vb, dF * vb + F * ab
-    return ti.Vector([-ag * mom, P_d, P_f]), ti.Vector([-(sag * mom + ag * dmom), dP_d, dP_f])
+    return ti.Vector([-ag * mom, P_d, P_f]), ti.Vector([-(sag * mom + ag * dmom), dP_d, dP_f]), mom, dmom
 
 
 @ti.func
@@ -89,15 +94,48 @@ def responses(n: ti.template(), top_row, x, acc, ub: ti.f64, vb: ti.f64):
 
 
 @ti.func
-def segment_peak(peak: ti.f64, q0: ti.f64, dq0: ti.f64, q1: ti.f64, dq1: ti.f64, tau: ti.f64) -> ti.f64:
-    """The running max |q| updated over a segment, from the cubic Hermite interpolant of q and
-    its rate at the ends (error O(tau^4)). Cheap test first: on the segment the cubic stays
-    within max(|q0|, |q1|) + (4/27) tau (|dq0| + |dq1|), so most segments cannot raise the peak."""
+def segment_peak(peak: ti.f64, q0: ti.f64, dq0: ti.f64, q1: ti.f64, dq1: ti.f64, tau: ti.f64):
+    """The running max |q| raised to the segment's end values, and theta in (0, 1): where the
+    cubic Hermite interpolant of q and its rate at the ends has an interior extremum that may
+    raise it further (-1: none; the exact response is then searched near it). Cheap test first:
+    an extremum of q between ends of opposite rates stays within about max(|q0|, |q1|) +
+    (4/27) tau (|dq0| + |dq1|), so most segments cannot raise the peak; nor can an extremum
+    of the interpolant PEAK_MARGIN below it (the interpolant is closer than that)."""
     peak = ti.max(peak, ti.max(ti.abs(q0), ti.abs(q1)))
+    theta = -1.0
     if dq0 * dq1 < 0.0 and ti.max(ti.abs(q0), ti.abs(q1)) + 0.15 * tau * (ti.abs(dq0) + ti.abs(dq1)) > peak:
         theta, value = hermite_extremum(q0, dq0, q1, dq1, tau)
-        peak = ti.max(peak, ti.abs(value))
-    return peak
+        if ti.abs(value) < (1.0 - PEAK_MARGIN) * peak:
+            theta = -1.0
+    return peak, theta
+
+
+@ti.func
+def curvature(n: ti.template(), pend: ti.template(), top_row, acc_c, k_p: ti.f64, phase: ti.i32, c: ti.i32,
+              x, acc, ab: ti.f64, vb: ti.f64, sa: ti.f64, dF: ti.f64) -> ti.f64:
+    """The second time derivative of tracked response c (in the order of `responses`); the top
+    floor's absolute acceleration needs the floors' jerk, the rate of `rates`' accelerations
+    (the base force's rate: sa in stick, dF/dt + k_p ub' in slip)."""
+    ddq = ab
+    if c == 1:
+        ddq = acc[n - 1]
+    elif c == 2:
+        du = sa
+        if phase == SLIP:
+            du = dF
+            if ti.static(pend):
+                du += k_p * vb
+        ddq = 0.0
+        for i in range(n):
+            jerk = acc_c[i, 2 * n] * du
+            for j in ti.static(range(n)):
+                jerk += acc_c[i, j] * x[n + j] + acc_c[i, n + j] * acc[j]
+            ddq += top_row[i] * acc[i] + top_row[n + i] * jerk
+    elif c == 3:
+        ddq = acc[0]
+    elif c > 3:
+        ddq = acc[c - 3] - acc[c - 4]
+    return ddq
 
 
 @ti.func
@@ -115,13 +153,16 @@ def stiffness(d: ti.f64, vb: ti.f64, ab: ti.f64, tau: ti.f64, F_d: ti.f64, F_s: 
 
 @ti.func
 def phase_factors(nm: ti.template(), fac_phases, p: ti.i32):
+    """Phase p's factors over a segment, an FM3 slip segment and half of one."""
     full = ti.Matrix.zero(ti.f64, nm, 8)
+    slip = ti.Matrix.zero(ti.f64, nm, 8)
     half = ti.Matrix.zero(ti.f64, nm, 8)
     for kk in range(nm):
         for c in range(8):
-            full[kk, c] = fac_phases[2 * p * nm + kk, c]
-            half[kk, c] = fac_phases[(2 * p + 1) * nm + kk, c]
-    return full, half
+            full[kk, c] = fac_phases[3 * p * nm + kk, c]
+            slip[kk, c] = fac_phases[(3 * p + 1) * nm + kk, c]
+            half[kk, c] = fac_phases[(3 * p + 2) * nm + kk, c]
+    return full, slip, half
 
 
 @ti.kernel
@@ -133,7 +174,8 @@ def simulate_kernel(
         beta_g: ti.types.ndarray(), cv: ti.types.ndarray(), floor: ti.types.ndarray(),
         K: ti.types.ndarray(), C: ti.types.ndarray(),
         acc: ti.types.ndarray(), rec_off: ti.types.ndarray(), rec_len: ti.types.ndarray(),
-        rec_dt: ti.types.ndarray(), rec_substeps: ti.types.ndarray(), building: ti.types.ndarray(),
+        rec_dt: ti.types.ndarray(), rec_substeps: ti.types.ndarray(), rec_split: ti.types.ndarray(),
+        building: ti.types.ndarray(),
         model: ti.types.ndarray(), mu_d: ti.types.ndarray(), mu_s: ti.types.ndarray(),
         v_s: ti.types.ndarray(), delta: ti.types.ndarray(), rec: ti.types.ndarray(),
         scale: ti.types.ndarray(), hist_slot: ti.types.ndarray(),
@@ -152,6 +194,7 @@ def simulate_kernel(
         dt = rec_dt[r]
         substeps = rec_substeps[r]
         h = dt / substeps
+        h_s = h / rec_split[r]  # FM3's slip segments: its collocation needs them shorter
         off = rec_off[r]
         top_row = ti.Vector.zero(ti.f64, 2 * n)
         C_loc = ti.Matrix.zero(ti.f64, n, n)
@@ -161,20 +204,24 @@ def simulate_kernel(
             for c in range(n):
                 C_loc[a, c] = C[bi, a, c]
 
-        # full- and half-segment factors of both phases (half segments: FM3 collocation)
-        fac_phases = ti.Matrix.zero(ti.f64, 4 * nm, 8)
+        # both phases' factors over a segment, an FM3 slip segment and half of one (FM3's
+        # collocation point)
+        fac_phases = ti.Matrix.zero(ti.f64, 6 * nm, 8)
         for p in range(2):
             lam_p, V_p, beta_p, betag_p, cv_p, acc_p = load_phase(n, nm, pend, lam, V, beta, beta_g,
                                                                   cv, A, b, bi, p)
-            for half in range(2):
-                f = modal_factors(nm, lam_p, h / (1.0 + half))
+            for which in range(3):
+                length = h
+                if which > 0:
+                    length = h_s / which
+                f = modal_factors(nm, lam_p, length)
                 for kk in range(nm):
                     for c in range(8):
-                        fac_phases[(2 * p + half) * nm + kk, c] = f[kk, c]
+                        fac_phases[(3 * p + which) * nm + kk, c] = f[kk, c]
         phase = STICK
         lam_c, V_c, beta_c, betag_c, cv_c, acc_c = load_phase(n, nm, pend, lam, V, beta, beta_g, cv,
                                                               A, b, bi, phase)
-        fac_h, fac_h2 = phase_factors(nm, fac_phases, phase)
+        fac_h, fac_s, fac_s2 = phase_factors(nm, fac_phases, phase)
         y = ti.Matrix.zero(ti.f64, nm, 2)
         x = ti.Vector.zero(ti.f64, 2 * n)
         ub, vb, d, F = 0.0, 0.0, 0.0, 0.0  # F: friction force (in stick: the holding force)
@@ -185,6 +232,7 @@ def simulate_kernel(
         transitions, reversals, anomalies = 0, 0, 0
         cached = False  # segment-start rates, responses and powers carried over
         acc0, ab0 = ti.Vector.zero(ti.f64, n), 0.0
+        mom0, dmom0 = 0.0, 0.0  # momentum in the input power, and its rate
         q0, dq0 = ti.Vector.zero(ti.f64, n + 3), ti.Vector.zero(ti.f64, n + 3)
         P0, dP0 = ti.Vector.zero(ti.f64, 3), ti.Vector.zero(ti.f64, 3)
         slot = hist_slot[i]
@@ -202,10 +250,14 @@ def simulate_kernel(
                 while h - done > TIME_EPS and events <= MAX_EVENTS_PER_SEGMENT:
                     tau = h - done
                     a0 = a_k + sa * (j * h + done)
-                    fac, fac_mid = fac_h, fac_h2
-                    if done > 0.0:
+                    fm3_slip = stribeck == 1 and phase == SLIP
+                    fac, fac_mid = fac_h, fac_s2
+                    if fm3_slip and tau >= h_s - TIME_EPS:
+                        tau = h_s
+                        fac = fac_s
+                    elif done > 0.0:
                         fac = modal_factors(nm, lam_c, tau)
-                        if stribeck == 1 and phase == SLIP:
+                        if fm3_slip:
                             fac_mid = modal_factors(nm, lam_c, 0.5 * tau)
                     if not cached:
                         acc0, ab0 = rates(n, pend, acc_c, floor, bi, m_t, k_p, phase, x, ub, a0, F)
@@ -213,12 +265,12 @@ def simulate_kernel(
                     s1, s2 = 0.0, 0.0  # friction ramp over the segment (FM3 slip)
                     event = False
                     slid = True
-                    if stribeck == 1 and phase == SLIP:
+                    if fm3_slip:
                         # at low speed the Stribeck law is stiff: friction falls as the base
                         # speeds up, at a rate |dF/dv| / m_b (the base mass takes a base force
                         # first); segments are halved until that rate times tau is small
                         while (stiffness(d, vb, ab0, tau, F_d, F_s, vs, dl) > STIFFNESS_TAU * m_b
-                               and tau > MIN_FRACTION * h):
+                               and tau > MIN_FRACTION * h_s):
                             tau *= 0.5
                             fac = modal_factors(nm, lam_c, tau)
                             fac_mid = modal_factors(nm, lam_c, 0.5 * tau)
@@ -273,15 +325,45 @@ def simulate_kernel(
                     # energy and peaks over the segment, in the phase it ran in
                     # (the start values are the last segment's end values unless an event
                     # changed the rates, a new record interval the ground's slope, or FM3 the ramp)
-                    if not cached or done + j == 0 or stribeck == 1:
-                        P0, dP0 = powers(n, floor, bi, C_loc, m_t, phase, x, acc0, ab0, a0, sa, vb, F, s1)
-                    P1, dP1 = powers(n, floor, bi, C_loc, m_t, phase, x1, acc1, ab1, a1, sa, vb1, F_end,
-                                     s1 + 2.0 * s2 * tau)
+                    if not cached or fm3_slip:
+                        P0, dP0, mom0, dmom0 = powers(n, floor, bi, C_loc, m_t, phase, x, acc0, ab0, a0, sa,
+                                                      vb, F, s1)
+                    elif done + j == 0:  # a record sample: the input power's rate has a new slope
+                        dP0[0] = -(sa * mom0 + a0 * dmom0)
+                    P1, dP1, mom1, dmom1 = powers(n, floor, bi, C_loc, m_t, phase, x1, acc1, ab1, a1, sa,
+                                                  vb1, F_end, s1 + 2.0 * s2 * tau)
                     energy += 0.5 * tau * (P0 + P1) + tau * tau / 12.0 * (dP0 - dP1)
                     q1, dq1 = responses(n, top_row, x1, acc1, ub1, vb1)
-                    for c in ti.static(range(n + 3)):
-                        peak[c] = segment_peak(peak[c], q0[c], dq0[c], q1[c], dq1[c], tau)
-                    acc0, ab0, q0, dq0, P0, dP0 = acc1, ab1, q1, dq1, P1, dP1
+                    for c in range(n + 3):
+                        peak[c], theta = segment_peak(peak[c], q0[c], dq0[c], q1[c], dq1[c], tau)
+                        # a peak inside the segment: the exact response (in closed form) near the
+                        # interpolant's extremum, Newton steps on its rate; each step's quadratic
+                        # extrapolation q - q'^2 / (2 q'') is the extremum's value to O(step^3)
+                        if theta > 0.0:
+                            t_x = theta * tau
+                            for _ in range(PEAK_NEWTON_STEPS):
+                                fac_x = modal_factors(nm, lam_c, t_x)
+                                y_x, x_x, ub_x, vb_x = advance(n, nm, pend, V_c, beta_c, betag_c, floor, bi, m_t,
+                                                               phase, fac_x, y, x, ub, vb, F, s1, s2, a0, sa, t_x)
+                                dF_x = s1 + 2.0 * s2 * t_x
+                                acc_x, ab_x = rates(n, pend, acc_c, floor, bi, m_t, k_p, phase, x_x, ub_x,
+                                                    a0 + sa * t_x, F + (s1 + s2 * t_x) * t_x)
+                                q_x, dq_x = responses(n, top_row, x_x, acc_x, ub_x, vb_x)
+                                ddq = curvature(n, pend, top_row, acc_c, k_p, phase, c, x_x, acc_x, ab_x, vb_x,
+                                                sa, dF_x)
+                                peak[c] = ti.max(peak[c], ti.abs(q_x[c]))
+                                step = -dq_x[c] / ddq
+                                if not (ddq * q_x[c] < 0.0 and ti.abs(step) < 0.25 * tau):
+                                    break  # not a maximum of |q| near here
+                                value = ti.abs(q_x[c] + 0.5 * dq_x[c] * step)
+                                # its error, the cubic term: value (w step)^3 / 6 for a sinusoid
+                                # of frequency w = sqrt(|q'' / q|)
+                                error = ti.abs(ddq * step * step / value) ** 1.5 * value / 6.0
+                                if error < PEAK_RTOL * value or value + 10.0 * error < peak[c]:
+                                    peak[c] = ti.max(peak[c], value)
+                                    break  # found, or it cannot raise the peak
+                                t_x = ti.min(ti.max(t_x + step, 0.0), tau)
+                    acc0, ab0, q0, dq0, P0, dP0, mom0, dmom0 = acc1, ab1, q1, dq1, P1, dP1, mom1, dmom1
                     cached = not event
                     if phase == SLIP:
                         slip_time += tau
@@ -313,7 +395,7 @@ def simulate_kernel(
                             y = modal(n, nm, pend, W, bi, phase, x, ub, vb)
                             lam_c, V_c, beta_c, betag_c, cv_c, acc_c = load_phase(
                                 n, nm, pend, lam, V, beta, beta_g, cv, A, b, bi, phase)
-                            fac_h, fac_h2 = phase_factors(nm, fac_phases, phase)
+                            fac_h, fac_s, fac_s2 = phase_factors(nm, fac_phases, phase)
                         if phase == SLIP:
                             F = sliding_force(mdl, d, 0.0, F_d, F_s, vs, dl)
                             dF = 0.0
@@ -363,18 +445,20 @@ def ensure_taichi(arch=None, threads: int | None = None) -> None:
     if impl.get_runtime().prog is not None:
         return
     cpu_threads = {"cpu_max_num_threads": threads} if threads else {}
+    # Taichi's CFG optimisation is off: its store-to-load forwarding grows fast with the
+    # kernel's size (83 s to compile four storeys cold on 2 cores, against 14 s without),
+    # and the kernel runs no faster with it (`stickslip bench`, side by side: within 2 %).
     ti.init(arch=arch or ti.cpu, default_fp=ti.f64, offline_cache=True, log_level=ti.WARN,
-            **cpu_threads)
+            cfg_optimization=False, **cpu_threads)
 
 
-# Taichi's CFG optimisation makes this kernel about 25 % faster, but its store-to-load
-# forwarding grows fast with the kernel's size: 65 s to compile four storeys on 2 cores,
-# minutes for eight. Kept for small buildings, where speed matters most; larger storey
-# counts compile without it (10 s for eight storeys).
-CFG_OPTIMISED_UP_TO = 4
+# Taichi's advanced optimisation (its whole-kernel CSE among it) makes the kernel about 12 %
+# faster but grows fast with its size: 4 storeys compile in 14 s with it (6 s without), 8 in
+# 53 s (30 s without). Kept for small buildings, where speed matters most.
+ADVANCED_OPTIMISED_UP_TO = 4
 
 
 def prepare_compile(n_dof: int) -> None:
     """Set Taichi's compile options for the kernel of n_dof storeys (taken at its first launch)."""
     from taichi.lang import impl
-    impl.current_cfg().cfg_optimization = n_dof <= CFG_OPTIMISED_UP_TO
+    impl.current_cfg().advanced_optimization = n_dof <= ADVANCED_OPTIMISED_UP_TO

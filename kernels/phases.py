@@ -15,7 +15,7 @@ in stick g = d F_req - F_s (breakaway in direction d), in slip g = -d ub' (the b
 import taichi as ti
 
 from .modal import SLIP, STICK
-from .propagate import ground_forcing, modal_advance, modal_factors, physical
+from .propagate import SHIFT_MAX, factors_near, ground_forcing, modal_advance, modal_factors, physical
 from .stribeck import stribeck_ramp
 
 TIME_TOL = 1e-11  # s: events are bracketed to this width (the paper asks for 1e-10 s)
@@ -95,7 +95,7 @@ def rates(n: ti.template(), pend: ti.template(), acc_c, floor: ti.template(), bi
         if ti.static(pend):
             u_in += k_p * ub
     acc = ti.Vector.zero(ti.f64, n)
-    for i in ti.static(range(n)):
+    for i in range(n):
         acc[i] = acc_c[i, 2 * n] * u_in
         for j in ti.static(range(2 * n)):
             acc[i] += acc_c[i, j] * x[j]
@@ -215,8 +215,19 @@ def locate_event(n: ti.template(), nm: ti.template(), pend: ti.template(), lam_c
     have_lo = g0 < 0.0
     step = hi
     step_old = hi
+    lam_max = 0.0  # the largest |lam|: how far factors_near may shift the factors
+    for k in range(nm):
+        lam_max = ti.max(lam_max, ti.sqrt(lam_c[k, 0] ** 2 + lam_c[k, 1] ** 2))
+    fac = ti.Matrix.zero(ti.f64, nm, 8)
+    t_fac = -1.0  # where fac was taken (none yet)
     for it in range(100):
-        fac = modal_factors(nm, lam_c, t)
+        # (not under FM3: the creep after a slow breakaway under a rising law is decided
+        # at round-off, and these factors round differently)
+        if stribeck == 0 and t_fac >= 0.0 and lam_max * ti.abs(t - t_fac) < SHIFT_MAX:
+            fac = factors_near(nm, lam_c, fac, t_fac, t)
+        else:
+            fac = modal_factors(nm, lam_c, t)
+        t_fac = t
         s1, s2 = halt_ramp(n, nm, pend, lam_c, beta_c, betag_c, cv_c, floor, bi, m_t, phase, stribeck, fac,
                            y0, x0, vb0, F0, a0, sa, t, d, F_d, F_s, vs, dl, F_N)
         y_t, x_t, ub_t, vb_t = advance(n, nm, pend, V_c, beta_c, betag_c, floor, bi, m_t, phase, fac,

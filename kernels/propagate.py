@@ -61,17 +61,43 @@ def modal_factors(n: ti.template(), lam_c, tau: ti.f64):
     """Per mode: e^{lam tau}, E1, E2, E3 as columns (re, im) 0-1, 2-3, 4-5, 6-7."""
     fac = ti.Matrix.zero(ti.f64, n, 8)
     for k in ti.static(range(n)):
-        lr, li, ir, ii = lam_c[k, 0], lam_c[k, 1], lam_c[k, 2], lam_c[k, 3]
-        mag = ti.exp(lr * tau)
-        er, ei = mag * ti.cos(li * tau), mag * ti.sin(li * tau)
-        e1 = cmul(er - 1.0, ei, ir, ii)
+        mag = ti.exp(lam_c[k, 0] * tau)
+        fac[k, 0], fac[k, 1] = mag * ti.cos(lam_c[k, 1] * tau), mag * ti.sin(lam_c[k, 1] * tau)
+    return integral_factors(n, lam_c, fac, tau)
+
+
+@ti.func
+def integral_factors(n: ti.template(), lam_c, fac, tau: ti.f64):
+    """E1, E2, E3 into fac from its e^{lam tau} (columns 0-1)."""
+    for k in ti.static(range(n)):
+        ir, ii = lam_c[k, 2], lam_c[k, 3]
+        e1 = cmul(fac[k, 0] - 1.0, fac[k, 1], ir, ii)
         e2 = cmul(e1[0] - tau, e1[1], ir, ii)
         e3 = cmul(e2[0] - 0.5 * tau * tau, e2[1], ir, ii)
-        fac[k, 0], fac[k, 1] = er, ei
         fac[k, 2], fac[k, 3] = e1[0], e1[1]
         fac[k, 4], fac[k, 5] = e2[0], e2[1]
         fac[k, 6], fac[k, 7] = e3[0], e3[1]
     return fac
+
+
+SHIFT_MAX = 1e-3  # largest |lam (t - t0)| of factors_near: its series' error is below 1e-17
+
+
+@ti.func
+def factors_near(n: ti.template(), lam_c, fac0, t0: ti.f64, t: ti.f64):
+    """modal_factors at t from those at a nearby t0 without exp, cos and sin (an event's
+    Newton steps): e^{lam t} = e^{lam t0} e^{lam (t - t0)}, the last by 5 terms of its series,
+    for |lam (t - t0)| < SHIFT_MAX in every mode."""
+    fac = ti.Matrix.zero(ti.f64, n, 8)
+    for k in ti.static(range(n)):
+        zr, zi = lam_c[k, 0] * (t - t0), lam_c[k, 1] * (t - t0)
+        sr, si = 1.0, 0.0  # Horner: 1 + z (1 + z/2 (1 + z/3 (1 + z/4)))
+        for m in ti.static(range(4, 0, -1)):
+            p = cmul(sr, si, zr / m, zi / m)
+            sr, si = 1.0 + p[0], p[1]
+        e = cmul(fac0[k, 0], fac0[k, 1], sr, si)
+        fac[k, 0], fac[k, 1] = e[0], e[1]
+    return integral_factors(n, lam_c, fac, t)
 
 
 @ti.func
@@ -111,7 +137,7 @@ def real_dot(n: ti.template(), c, y) -> ti.f64:
 def physical(n: ti.template(), V_c, y):
     """x = 2 Re(V y)."""
     x = ti.Vector.zero(ti.f64, 2 * n)
-    for j in ti.static(range(2 * n)):
+    for j in range(2 * n):
         for k in ti.static(range(n)):
             x[j] += 2.0 * (V_c[j, 2 * k] * y[k, 0] - V_c[j, 2 * k + 1] * y[k, 1])
     return x
