@@ -23,7 +23,7 @@ os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "False")
 
 import pandas as pd  # noqa: E402
 
-from kernels.batch import DEFAULT_SEGMENT  # noqa: E402
+from kernels.batch import DEFAULT_SEGMENT, FM3_SLIP_SEGMENT  # noqa: E402
 from kernels.engine import ensure_taichi  # noqa: E402
 
 from . import crosscheck as xcheck  # noqa: E402
@@ -343,7 +343,8 @@ def _bench(args) -> None:
         return _bench_buildings(args, record)
     if not args.json:
         print(f"{BENCH_BUILDING}, first {BENCH_DURATION:g} s of {record.stem}, {args.n} "
-              f"simulations per model, segments of {DEFAULT_SEGMENT:g} s (engine default), "
+              f"simulations per model, segments of {DEFAULT_SEGMENT:g} s (FM3 slip "
+              f"{FM3_SLIP_SEGMENT:g} s: the engine's default), "
               f"seed {args.seed}")
         print(f"{'model':<6}{'n':>8}{'sims/s':>10}{'compile_s':>11}{'run_s':>8}"
               f"{'max_rel_err':>13}  reference check")

@@ -1,18 +1,20 @@
 """The batched stick-slip kernel: one Taichi thread per simulation, f64.
 
 Each record interval (ground acceleration linear in time) is split into equal segments,
-`substeps[r]` of them on record r (kernels/batch.py picks them: 0.01 s at most by default).
+`substeps[r]` of them on record r (kernels/batch.py picks them: 0.02 s at most by default).
 A segment is propagated in closed form in the current phase (kernels/propagate.py);
 if the phase ends inside it (breakaway in stick, the base velocity back to zero in slip) the
 event is located to 1e-11 s (kernels/phases.py), the state is taken there, the next phase
 decided, and the rest of the segment is run from the located state.
 
 Under FM3 the friction force over a slip segment is a collocated quadratic in time
-(kernels/stribeck.py), on segments shortened where the Stribeck law is stiff (low speed);
-under FM1/FM2 it is constant and the whole response is exact.
-Peaks are read from the cubic Hermite interpolant of each response over every segment
-(values and rates at its ends, so maxima between samples are not missed); energies are
-integrated per segment with the endpoint-corrected trapezoid rule (fourth order).
+(kernels/stribeck.py), on slip segments of `split[r]` to a segment (0.01 s at most by
+default), shortened where the Stribeck law is stiff (low speed); under FM1/FM2 it is constant
+and the whole response is exact.
+Peaks: the running maximum of each response at every segment end; where the cubic Hermite
+interpolant of its values and rates at the ends has an extremum that may raise it, Newton
+steps on the exact (closed-form) response find that extremum. Energies are integrated per
+segment with the endpoint-corrected trapezoid rule (fourth order).
 
 One launch runs buildings of one storey count and one isolator (the templates n, nm and
 pend: a flat slider, pend = 0, or a friction pendulum, pend = 1, kernels/modal.py); each

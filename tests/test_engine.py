@@ -129,6 +129,25 @@ def test_fixed_base_sdof_under_a_step_peaks_at_twice_the_static_response():
     assert res.peaks["base_disp_max"][0] == 0.0
 
 
+@pytest.mark.parametrize("zeta", [0.0, 0.05])
+def test_a_peak_between_record_samples_is_found_on_the_exact_response_to_1e_9(zeta):
+    # SDOF under a step ug'' = a0: u(t) = -(a0 / w^2) [1 - e^(-zeta w t) (cos wd t + zeta /
+    # sqrt(1 - zeta^2) sin wd t)], whose first peak is at t = pi / wd: (a0 / w^2) (1 +
+    # e^(-zeta pi / sqrt(1 - zeta^2))), undamped 2 a0 / w^2 with the absolute acceleration
+    # w^2 |u| = 2 a0 there. wd is set so that the peak falls in the middle of the 0.02 s
+    # segment [0.30, 0.32] s: the segment's end values are 2.6e-3 below it (measured with the
+    # search switched off); the search on the closed-form response leaves 7e-16 (measured).
+    wd = math.pi / 0.31
+    w = wd / math.sqrt(1.0 - zeta ** 2)
+    m, a0 = 1000.0, 1.5
+    b = Building("sdof", (m,), (m * w * w,), 1000.0, damping_ratio=zeta)
+    res = simulate(b, np.full(21, a0), 0.02, FIXED)
+    overshoot = math.exp(-zeta * math.pi / math.sqrt(1.0 - zeta ** 2))
+    assert res.peaks["top_disp_max"][0] == pytest.approx(a0 / w ** 2 * (1.0 + overshoot), rel=1e-9)
+    if zeta == 0.0:
+        assert res.peaks["top_acc_max"][0] == pytest.approx(2.0 * a0, rel=1e-9)
+
+
 # --- the paper's building under El Centro --------------------------------------------------------
 
 @pytest.fixture(scope="module")

@@ -15,7 +15,7 @@ from typing import Callable
 import numpy as np
 import pandas as pd
 
-from kernels.batch import DEFAULT_SEGMENT
+from kernels.batch import DEFAULT_SEGMENT, FM3_SLIP_SEGMENT
 
 from .. import pdf
 from ..files import write_atomically, write_csv
@@ -414,8 +414,8 @@ def _title_page(result: Reproduction):
         f"              mu_d = {SPECTRA['mu_d']:g}, mu_s/mu_d = 1.5 (v_s 0.08) and 2.5 "
         "(v_s 0.0423 m/s)", "",
         f"integrator    event-accurate stick/slip: transitions located as events; "
-        f"segments of at most {DEFAULT_SEGMENT:g} s;",
-        "              f64; peaks Hermite-interpolated over every segment (grid and events)",
+        f"segments of at most {DEFAULT_SEGMENT:g} s (FM3 slip {FM3_SLIP_SEGMENT:g} s);",
+        "              f64; peaks at segment ends, events and the extrema between them",
         f"run time      {result.seconds:.1f} s", "",
         f"Tables: each cell computed (published); shaded where they differ by more than "
         f"{MARK_PCT:g} %.",

@@ -7,6 +7,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from kernels.batch import DEFAULT_SEGMENT, FM3_SLIP_SEGMENT
+
 from .. import pdf
 from ..files import write_atomically, write_csv
 from ..pdf import COLOURS
@@ -214,8 +216,9 @@ def _title_page(study: Study, manifest: dict, results):
     lines += ["", f"simulations   {len(results):,}"
               + (f" in {seconds:.1f} s (engine launches {manifest['engine_seconds']:.1f} s)"
                  if seconds else ""),
-              "engine        event-accurate stick/slip, f64, segments of at most 0.01 s, "
-              "peaks on the grid and at every event"]
+              f"engine        event-accurate stick/slip, f64, segments of at most "
+              f"{DEFAULT_SEGMENT:g} s (FM3 slip {FM3_SLIP_SEGMENT:g} s), peaks at every "
+              "segment end, every event and every extremum between them"]
     anomalies = int(sims["anomalies"].gt(0).sum())
     if anomalies:
         lines.append(f"warning       {anomalies} simulations hit the engine's events-per-"
