@@ -254,13 +254,20 @@ def simulate_kernel(
                     a0 = a_k + sa * (j * h + done)
                     fm3_slip = stribeck == 1 and phase == SLIP
                     fac, fac_mid = fac_h, fac_s2
-                    if fm3_slip and tau >= h_s - TIME_EPS:
-                        tau = h_s
-                        fac = fac_s
-                    elif done > 0.0:
+                    if fm3_slip:
+                        # FM3's slip segments keep to the grid of h_s: a slip that starts
+                        # inside one runs to the next grid point first (as on a segment of h_s)
+                        lead = tau - h_s * ti.floor((tau + TIME_EPS) / h_s)
+                        if lead <= TIME_EPS:
+                            tau = h_s
+                            fac = fac_s
+                        else:
+                            tau = lead
+                    if fm3_slip and tau != h_s:
                         fac = modal_factors(nm, lam_c, tau)
-                        if fm3_slip:
-                            fac_mid = modal_factors(nm, lam_c, 0.5 * tau)
+                        fac_mid = modal_factors(nm, lam_c, 0.5 * tau)
+                    elif not fm3_slip and done > 0.0:
+                        fac = modal_factors(nm, lam_c, tau)
                     if not cached:
                         acc0, ab0 = rates(n, pend, acc_c, floor, bi, m_t, k_p, phase, x, ub, a0, F)
                         q0, dq0 = responses(n, top_row, x, acc0, ub, vb)
