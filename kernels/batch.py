@@ -6,7 +6,7 @@ from typing import Sequence
 
 import numpy as np
 
-from .engine import HISTORY, OUTPUTS, ensure_taichi, prepare_compile, simulate_kernel
+from .engine import HISTORY, OUTPUTS, ensure_taichi, simulate_kernel
 from .modal import PhaseSystems
 
 # Longest segment: one per step of a 0.02 s record (the motion in closed form, peaks inside a
@@ -130,16 +130,16 @@ def run_batch(systems: "PhaseSystems | Sequence[PhaseSystems] | PackedSystems",
     if batch.building is not None and len(batch) and not (
             0 <= batch.building.min() and batch.building.max() < len(systems)):
         raise ValueError(f"building indices must lie in [0, {len(systems)})")
-    prepare_compile(nd)
     slots = np.full(n_sim, -1, dtype=np.int32)
     for slot, sim in enumerate(history):
         slots[sim] = slot
     per_record = (substeps_for(records.dt) if substeps is None
                   else np.full(len(records.dt), substeps, dtype=np.int32))
     fm3_split = substeps_for(records.dt / per_record, FM3_SLIP_SEGMENT)
-    # rows: every segment end, one more per event; 2x the segments is ample in practice
+    # rows: every segment end (an FM3 slip segment's too), one more per event; 2x the
+    # segments is ample in practice, and a history that fills its rows is refused below
     logged = batch.record[list(history)]
-    segments = (records.length[logged] - 1) * per_record[logged]
+    segments = (records.length[logged] - 1) * per_record[logged] * fm3_split[logged]
     cap = 2 * int(segments.max()) + 1 if len(history) else 1
     hist = np.zeros((max(len(history), 1), cap, 6 + 2 * nd))
     hist_len = np.zeros(max(len(history), 1), dtype=np.int32)
@@ -147,6 +147,9 @@ def run_batch(systems: "PhaseSystems | Sequence[PhaseSystems] | PackedSystems",
     simulate_kernel(nd, nd + systems.isolator, systems.isolator, float(g), *systems.arrays,
                     records.acc, records.offset, records.length, records.dt, per_record, fm3_split,
                     *batch.arrays(), slots, out, hist, hist_len)
+    full = [sim for slot, sim in enumerate(history) if hist_len[slot] == cap]
+    if full:
+        raise RuntimeError(f"the history of simulation {full[0]} needs more than its {cap} rows")
     peaks = {name: out[:, c].copy() for c, name in enumerate(OUTPUTS)}
     for name in ("transitions", "reversals", "anomalies"):
         peaks[name] = peaks[name].astype(np.int64)

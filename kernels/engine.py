@@ -50,7 +50,7 @@ def powers(n: ti.template(), floor: ti.template(), bi: ti.i32, C, m_t: ti.f64, p
     """Input, viscous and friction power and their time derivatives (for the corrected
     trapezoid rule). Relative-motion energy: input = -ug'' (m_t ub' + (M_f r)^T u')."""
     P_d, dP_d = 0.0, 0.0
-    for i in range(n):
+    for i in ti.static(range(n)):
         for j in ti.static(range(n)):
             P_d += x[n + i] * C[i, j] * x[n + j]
             dP_d += 2.0 * x[n + i] * C[i, j] * acc[j]
@@ -454,20 +454,9 @@ def ensure_taichi(arch=None, threads: int | None = None) -> None:
     if impl.get_runtime().prog is not None:
         return
     cpu_threads = {"cpu_max_num_threads": threads} if threads else {}
-    # Taichi's CFG optimisation is off: its store-to-load forwarding grows fast with the
-    # kernel's size (83 s to compile four storeys cold on 2 cores, against 14 s without),
-    # and the kernel runs no faster with it (`stickslip bench`, side by side: within 2 %).
+    # Taichi's CFG and advanced optimisations are off: their passes grow fast with the
+    # kernel's size (four storeys compile cold in 83 s with both, 29 s with the advanced one
+    # alone, 8 s without either, on 2 cores) and the kernel runs at most a few % faster
+    # with them (side by side, within the machine's drift).
     ti.init(arch=arch or ti.cpu, default_fp=ti.f64, offline_cache=True, log_level=ti.WARN,
-            cfg_optimization=False, **cpu_threads)
-
-
-# Taichi's advanced optimisation (its whole-kernel CSE among it) makes the kernel about 12 %
-# faster but grows fast with its size: 4 storeys compile in 14 s with it (6 s without), 8 in
-# 53 s (30 s without). Kept for small buildings, where speed matters most.
-ADVANCED_OPTIMISED_UP_TO = 4
-
-
-def prepare_compile(n_dof: int) -> None:
-    """Set Taichi's compile options for the kernel of n_dof storeys (taken at its first launch)."""
-    from taichi.lang import impl
-    impl.current_cfg().advanced_optimization = n_dof <= ADVANCED_OPTIMISED_UP_TO
+            cfg_optimization=False, advanced_optimization=False, **cpu_threads)

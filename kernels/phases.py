@@ -95,7 +95,7 @@ def rates(n: ti.template(), pend: ti.template(), acc_c, floor: ti.template(), bi
         if ti.static(pend):
             u_in += k_p * ub
     acc = ti.Vector.zero(ti.f64, n)
-    for i in range(n):
+    for i in ti.static(range(n)):
         acc[i] = acc_c[i, 2 * n] * u_in
         for j in ti.static(range(2 * n)):
             acc[i] += acc_c[i, j] * x[j]

@@ -137,7 +137,7 @@ def real_dot(n: ti.template(), c, y) -> ti.f64:
 def physical(n: ti.template(), V_c, y):
     """x = 2 Re(V y)."""
     x = ti.Vector.zero(ti.f64, 2 * n)
-    for j in range(2 * n):
+    for j in ti.static(range(2 * n)):
         for k in ti.static(range(n)):
             x[j] += 2.0 * (V_c[j, 2 * k] * y[k, 0] - V_c[j, 2 * k + 1] * y[k, 1])
     return x
