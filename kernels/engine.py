@@ -37,6 +37,7 @@ TIME_EPS = 1e-14  # s: a rest of a segment shorter than this is round-off, not t
 GRAZE = 1e-3  # an interior extremum of the phase signal this close to its threshold is checked
 STIFFNESS_TAU = 0.25  # FM3: largest |dF/dv| tau / m_b of a slip segment
 MIN_FRACTION = 1.0 / 64.0  # FM3: the shortest slip segment, as a fraction of a full one
+REST_SPEED = 1e-9  # FM3: speeds below this fraction of v_s count as rest in `stiffness`
 # an extremum of the cubic Hermite interpolant over a segment of 0.02 s is within 1.3e-3 of
 # the true one (the old engine's peaks at that segment measured against the reference solver)
 PEAK_MARGIN = 5e-3
@@ -144,11 +145,19 @@ def curvature(n: ti.template(), pend: ti.template(), top_row, acc_c, k_p: ti.f64
 def stiffness(d: ti.f64, vb: ti.f64, ab: ti.f64, tau: ti.f64, F_d: ti.f64, F_s: ti.f64,
               vs: ti.f64, dl: ti.f64) -> ti.f64:
     """|dF/dv| tau of the Stribeck law over a slip segment: the larger of its values at the
-    start speed and at the speed extrapolated to the segment's end (0 if it would halt)."""
+    start speed and at the speed extrapolated to the segment's end (rest if it would halt).
+    At rest the slope is the law's limit v -> 0 in the sliding direction ((F_s - F_d) / v_s
+    at delta = 1), read just off zero: stribeck_force's slope at v = 0 exactly is 0, and a
+    slip start's speed is 0 exactly, so its segment was halved or not by the sign of the
+    round-off in the base acceleration."""
+    v_rest = d * REST_SPEED * vs
     v_end = vb + ab * tau
-    if d * v_end < 0.0:
-        v_end = 0.0
-    F0, k0 = stribeck_force(d, vb, F_d, F_s, vs, dl)
+    if d * v_end < REST_SPEED * vs:
+        v_end = v_rest
+    v_start = vb
+    if d * v_start < REST_SPEED * vs:
+        v_start = v_rest
+    F0, k0 = stribeck_force(d, v_start, F_d, F_s, vs, dl)
     F1, k1 = stribeck_force(d, v_end, F_d, F_s, vs, dl)
     return ti.max(ti.abs(k0), ti.abs(k1)) * tau
 

@@ -178,7 +178,7 @@ CASES = [  # (model, mu_d, mu_s, v_s, delta, intensity factor)
 
 def test_peaks_agree_with_the_reference_solver_to_3e_4(elcentro30):
     # Measured: at most 8.2e-5 (FM3, delta = 2, base displacement) over these runs and the
-    # four peaks, as the README's accuracy table says for 2 substeps; 3e-4 allowed.
+    # four peaks at the default segment (FM1/FM2: 3e-10); 3e-4 allowed.
     rec = elcentro30
     b = paper_4story()
     c = np.array(CASES)
@@ -193,6 +193,22 @@ def test_peaks_agree_with_the_reference_solver_to_3e_4(elcentro30):
                 continue
             assert res.peaks[name][i] == pytest.approx(getattr(ref, name), rel=3e-4), (CASES[i], name)
         assert res.peaks["transitions"][i] == ref.transitions, CASES[i]
+
+
+def test_every_fm3_slip_start_is_refined_whatever_the_sign_of_its_round_off(elcentro30):
+    # At a slip start the base speed is 0 exactly and its acceleration is round-off. The
+    # stiffness rule read the Stribeck law's slope there as 0 whenever that round-off was
+    # negative, and left the first slip segment whole: in this `stickslip bench` case (seed 0,
+    # simulation 5929) a halt came 3.5e-5 s early and the base displacement peak was 1.5e-3
+    # off the reference solver. Refined at every slip start: 2.0e-5 (measured); 1e-4 allowed.
+    rec = elcentro30
+    b = paper_4story()
+    mu_d, mu_s, IF = 0.09121991433119803, 0.21846645904090356, 1.9690704542349355
+    res = simulate(b, rec.acc, rec.dt, FM3, mu_d=mu_d, mu_s=mu_s, scale=IF)
+    ref = reference_response(b.M_f, b.K_f, b.C_f, b.base_mass, rec.acc * IF, rec.dt, "FM3", mu_d,
+                             mu_s, 0.0423, 1.0)
+    for name in PEAKS:
+        assert res.peaks[name][0] == pytest.approx(getattr(ref, name), rel=1e-4), name
 
 
 # Table 1 of the paper: FM1 peaks (base displacement m, top floor displacement rel. base m,
