@@ -11,11 +11,10 @@ Under FM3 the friction force over a slip segment is a collocated quadratic in ti
 (kernels/stribeck.py), on slip segments of `split[r]` to a segment (0.01 s at most by
 default), shortened where the Stribeck law is stiff (low speed); under FM1/FM2 it is constant
 and the whole response is exact.
-Peaks: the running maximum of each response at every segment end, and between the ends the
-extremum of the cubic Hermite interpolant of its values and rates there; on long segments
-(the template `exact`, kernels/batch.py HERMITE_SEGMENT) Newton steps on the exact
-(closed-form) response find that extremum instead. Energies are integrated per segment with
-the endpoint-corrected trapezoid rule (fourth order).
+Peaks: the running maximum of each response at every segment end; where the cubic Hermite
+interpolant of its values and rates at the ends has an extremum that may raise it, Newton
+steps on the exact (closed-form) response find that extremum. Energies are integrated per
+segment with the endpoint-corrected trapezoid rule (fourth order).
 
 One launch runs buildings of one storey count and one isolator (the templates n, nm and
 pend: a flat slider, pend = 0, or a friction pendulum, pend = 1, kernels/modal.py); each
