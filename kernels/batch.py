@@ -14,12 +14,6 @@ from .modal import PhaseSystems
 # collocated friction needs shorter slip segments: 2 per step of a 0.02 s record.
 DEFAULT_SEGMENT = 0.02  # s
 FM3_SLIP_SEGMENT = 0.01  # s
-# Segments up to this long take a peak between their ends from the cubic Hermite interpolant
-# (within 1e-4 of the truth); longer ones search it on the exact response. That search's code
-# makes every segment of the kernel slower, so it is a kernel of its own (the template
-# `exact`: 0.72 against 0.53 CPU-s per 1000 FM1 simulations on a 0.005 s record), launched
-# for the simulations whose records have longer segments.
-HERMITE_SEGMENT = 0.01  # s
 
 
 def substeps_for(dt: np.ndarray, segment: float = DEFAULT_SEGMENT) -> np.ndarray:
@@ -123,8 +117,7 @@ def history_columns(n_storeys: int) -> list[str]:
 def run_batch(systems: "PhaseSystems | Sequence[PhaseSystems] | PackedSystems",
               records: PackedRecords, batch: Batch, *, g: float = 9.81,
               substeps: int | None = None, history: Sequence[int] = ()) -> BatchResult:
-    """Run every simulation of the batch in one kernel launch (two where some records have
-    segments above HERMITE_SEGMENT and some not: see there).
+    """Run every simulation of the batch in one kernel launch.
 
     systems: one building, or several of one storey count and isolator (Batch.building
     indexes them). substeps: segments per record step for every record; None: substeps_for(dt).
@@ -151,17 +144,9 @@ def run_batch(systems: "PhaseSystems | Sequence[PhaseSystems] | PackedSystems",
     hist = np.zeros((max(len(history), 1), cap, 6 + 2 * nd))
     hist_len = np.zeros(max(len(history), 1), dtype=np.int32)
     out = np.zeros((n_sim, len(OUTPUTS)))
-    exact = (records.dt / per_record > HERMITE_SEGMENT * (1 + 1e-9))[batch.record]
-    for kernel_exact in (False, True):
-        chosen = np.flatnonzero(exact == kernel_exact)
-        if len(chosen) == 0:
-            continue
-        part = np.zeros((len(chosen), len(OUTPUTS)))
-        simulate_kernel(nd, nd + systems.isolator, systems.isolator, kernel_exact, float(g),
-                        *systems.arrays, records.acc, records.offset, records.length, records.dt,
-                        per_record, fm3_split, *(np.ascontiguousarray(a[chosen]) for a in batch.arrays()),
-                        np.ascontiguousarray(slots[chosen]), part, hist, hist_len)
-        out[chosen] = part
+    simulate_kernel(nd, nd + systems.isolator, systems.isolator, float(g), *systems.arrays,
+                    records.acc, records.offset, records.length, records.dt, per_record, fm3_split,
+                    *batch.arrays(), slots, out, hist, hist_len)
     full = [sim for slot, sim in enumerate(history) if hist_len[slot] == cap]
     if full:
         raise RuntimeError(f"the history of simulation {full[0]} needs more than its {cap} rows")

@@ -105,12 +105,12 @@ def segment_peak(peak: ti.f64, q0: ti.f64, dq0: ti.f64, q1: ti.f64, dq1: ti.f64,
     (4/27) tau (|dq0| + |dq1|), so most segments cannot raise the peak; nor can an extremum
     of the interpolant PEAK_MARGIN below it (the interpolant is closer than that)."""
     peak = ti.max(peak, ti.max(ti.abs(q0), ti.abs(q1)))
-    theta, value = -1.0, 0.0
+    theta = -1.0
     if dq0 * dq1 < 0.0 and ti.max(ti.abs(q0), ti.abs(q1)) + 0.15 * tau * (ti.abs(dq0) + ti.abs(dq1)) > peak:
         theta, value = hermite_extremum(q0, dq0, q1, dq1, tau)
         if ti.abs(value) < (1.0 - PEAK_MARGIN) * peak:
             theta = -1.0
-    return peak, theta, value
+    return peak, theta
 
 
 @ti.func
@@ -178,7 +178,7 @@ def phase_factors(nm: ti.template(), fac_phases, p: ti.i32):
 
 @ti.kernel
 def simulate_kernel(
-        n: ti.template(), nm: ti.template(), pend: ti.template(), exact: ti.template(), g: ti.f64,
+        n: ti.template(), nm: ti.template(), pend: ti.template(), g: ti.f64,
         m_b_of: ti.types.ndarray(), m_t_of: ti.types.ndarray(), k_p_of: ti.types.ndarray(),
         A: ti.types.ndarray(), b: ti.types.ndarray(), lam: ti.types.ndarray(),
         V: ti.types.ndarray(), W: ti.types.ndarray(), beta: ti.types.ndarray(),
@@ -352,44 +352,35 @@ def simulate_kernel(
                                                   vb1, F_end, s1 + 2.0 * s2 * tau)
                     energy += 0.5 * tau * (P0 + P1) + tau * tau / 12.0 * (dP0 - dP1)
                     q1, dq1 = responses(n, top_row, x1, acc1, ub1, vb1)
-                    if ti.static(exact):
-                        for c in range(n + 3):
-                            peak[c], theta, value = segment_peak(peak[c], q0[c], dq0[c], q1[c], dq1[c], tau)
-                            # a peak inside the segment: the exact response (in closed form) near the
-                            # interpolant's extremum, Newton steps on its rate; each step's quadratic
-                            # extrapolation q - q'^2 / (2 q'') is the extremum's value to O(step^3)
-                            if theta > 0.0:
-                                t_x = theta * tau
-                                for _ in range(PEAK_NEWTON_STEPS):
-                                    fac_x = modal_factors(nm, lam_c, t_x)
-                                    y_x, x_x, ub_x, vb_x = advance(n, nm, pend, V_c, beta_c, betag_c, floor, bi, m_t,
-                                                                   phase, fac_x, y, x, ub, vb, F, s1, s2, a0, sa, t_x)
-                                    dF_x = s1 + 2.0 * s2 * t_x
-                                    acc_x, ab_x = rates(n, pend, acc_c, floor, bi, m_t, k_p, phase, x_x, ub_x,
-                                                        a0 + sa * t_x, F + (s1 + s2 * t_x) * t_x)
-                                    q_x, dq_x = responses(n, top_row, x_x, acc_x, ub_x, vb_x)
-                                    ddq = curvature(n, pend, top_row, acc_c, k_p, phase, c, x_x, acc_x, ab_x, vb_x,
-                                                    sa, dF_x)
-                                    peak[c] = ti.max(peak[c], ti.abs(q_x[c]))
-                                    step = -dq_x[c] / ddq
-                                    if not (ddq * q_x[c] < 0.0 and ti.abs(step) < 0.25 * tau):
-                                        break  # not a maximum of |q| near here
-                                    value = ti.abs(q_x[c] + 0.5 * dq_x[c] * step)
-                                    # its error, the cubic term: value (w step)^3 / 6 for a sinusoid
-                                    # of frequency w = sqrt(|q'' / q|)
-                                    error = ti.abs(ddq * step * step / value) ** 1.5 * value / 6.0
-                                    if error < PEAK_RTOL * value or value + 10.0 * error < peak[c]:
-                                        peak[c] = ti.max(peak[c], value)
-                                        break  # found, or it cannot raise the peak
-                                    t_x = ti.min(ti.max(t_x + step, 0.0), tau)
-                    else:
-                        # segments of HERMITE_SEGMENT at most (kernels/batch.py): the
-                        # interpolant's extremum is the peak to 1e-4 (README, Engine)
-                        for c in ti.static(range(n + 3)):
-                            peak[c], theta, value = segment_peak(peak[c], q0[c], dq0[c], q1[c], dq1[c],
-                                                                 tau)
-                            if theta > 0.0:
-                                peak[c] = ti.max(peak[c], ti.abs(value))
+                    for c in range(n + 3):
+                        peak[c], theta = segment_peak(peak[c], q0[c], dq0[c], q1[c], dq1[c], tau)
+                        # a peak inside the segment: the exact response (in closed form) near the
+                        # interpolant's extremum, Newton steps on its rate; each step's quadratic
+                        # extrapolation q - q'^2 / (2 q'') is the extremum's value to O(step^3)
+                        if theta > 0.0:
+                            t_x = theta * tau
+                            for _ in range(PEAK_NEWTON_STEPS):
+                                fac_x = modal_factors(nm, lam_c, t_x)
+                                y_x, x_x, ub_x, vb_x = advance(n, nm, pend, V_c, beta_c, betag_c, floor, bi, m_t,
+                                                               phase, fac_x, y, x, ub, vb, F, s1, s2, a0, sa, t_x)
+                                dF_x = s1 + 2.0 * s2 * t_x
+                                acc_x, ab_x = rates(n, pend, acc_c, floor, bi, m_t, k_p, phase, x_x, ub_x,
+                                                    a0 + sa * t_x, F + (s1 + s2 * t_x) * t_x)
+                                q_x, dq_x = responses(n, top_row, x_x, acc_x, ub_x, vb_x)
+                                ddq = curvature(n, pend, top_row, acc_c, k_p, phase, c, x_x, acc_x, ab_x, vb_x,
+                                                sa, dF_x)
+                                peak[c] = ti.max(peak[c], ti.abs(q_x[c]))
+                                step = -dq_x[c] / ddq
+                                if not (ddq * q_x[c] < 0.0 and ti.abs(step) < 0.25 * tau):
+                                    break  # not a maximum of |q| near here
+                                value = ti.abs(q_x[c] + 0.5 * dq_x[c] * step)
+                                # its error, the cubic term: value (w step)^3 / 6 for a sinusoid
+                                # of frequency w = sqrt(|q'' / q|)
+                                error = ti.abs(ddq * step * step / value) ** 1.5 * value / 6.0
+                                if error < PEAK_RTOL * value or value + 10.0 * error < peak[c]:
+                                    peak[c] = ti.max(peak[c], value)
+                                    break  # found, or it cannot raise the peak
+                                t_x = ti.min(ti.max(t_x + step, 0.0), tau)
                     acc0, ab0, q0, dq0, P0, dP0, mom0, dmom0 = acc1, ab1, q1, dq1, P1, dP1, mom1, dmom1
                     cached = not event
                     if phase == SLIP:
