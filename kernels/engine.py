@@ -8,7 +8,7 @@ event is located to 1e-11 s (kernels/phases.py), the state is taken there, the n
 decided, and the rest of the segment is run from the located state.
 
 Under FM3 the friction force over a slip segment is a collocated quadratic in time
-(kernels/stribeck.py), on slip segments of `split[r]` to a segment (0.01 s at most by
+(kernels/stribeck.py), on slip segments of `rec_split[r]` to a segment (0.01 s at most by
 default), shortened where the Stribeck law is stiff (low speed); under FM1/FM2 it is constant
 and the whole response is exact.
 Peaks: the running maximum of each response at every segment end; where the cubic Hermite

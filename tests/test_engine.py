@@ -262,3 +262,40 @@ def test_buildings_are_data_one_kernel_per_storey_count():
     simulate(rigid_block(), acc, 0.01, FM1)  # N = 0 shares the one-storey kernel
     # at most one new kernel per storey count (4 and 1), whatever the buildings
     assert len(simulate_kernel._primal.compiled_kernels) - before <= 2
+
+
+# --- the event search's shifted modal factors ----------------------------------------------------
+
+def test_factors_shifted_by_the_series_equal_the_factors_computed_afresh(taichi):
+    # factors_near takes e^{lam t} from e^{lam t0} by 5 terms of the series of e^{lam (t - t0)}:
+    # at |lam (t - t0)| = SHIFT_MAX its truncation is (1e-3)^5 / 120 ~ 1e-17, so it matches
+    # modal_factors to round-off: measured 1.1e-16 of the largest factor; 1e-14 allowed (with
+    # 4 terms the series is 4e-14 off, with 3 terms 1.6e-10, with 2 terms 4.7e-7: measured).
+    import taichi as ti
+    from kernels.propagate import SHIFT_MAX, factors_near, modal_factors
+
+    lam = np.array([[-0.3, 20.0], [-2.0, 95.0], [-0.01, 3.0]])  # (re, im) of three modes
+    lam_c = np.zeros((3, 4))
+    lam_c[:, :2] = lam
+    inv = 1.0 / (lam[:, 0] + 1j * lam[:, 1])
+    lam_c[:, 2], lam_c[:, 3] = inv.real, inv.imag
+    t0 = 0.0137
+    t = t0 + 0.999 * SHIFT_MAX / np.abs(lam[:, 0] + 1j * lam[:, 1]).max()
+    out = np.zeros((2, 3, 8))
+
+    @ti.kernel
+    def both(lam_in: ti.types.ndarray(), t0: ti.f64, t: ti.f64, out: ti.types.ndarray()):
+        for _ in range(1):
+            lc = ti.Matrix.zero(ti.f64, 3, 4)
+            for k in ti.static(range(3)):
+                for c in ti.static(range(4)):
+                    lc[k, c] = lam_in[k, c]
+            fresh = modal_factors(3, lc, t)
+            near = factors_near(3, lc, modal_factors(3, lc, t0), t0, t)
+            for k in ti.static(range(3)):
+                for c in ti.static(range(8)):
+                    out[0, k, c] = fresh[k, c]
+                    out[1, k, c] = near[k, c]
+
+    both(lam_c, t0, t, out)
+    assert np.abs(out[1] - out[0]).max() <= 1e-14 * np.abs(out[0]).max()
