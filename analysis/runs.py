@@ -58,10 +58,11 @@ FRICTION_BOUNDS = {"mu_d": Bound(0.0), "mu_ratio": Bound(1.0, inclusive=True),
                    "v_s": Bound(0.0), "delta": Bound(0.0)}
 RATIO_BOUNDS = {"FM2": FRICTION_BOUNDS["mu_ratio"], "FM3": Bound(0.0)}
 # Friction rising with speed (FM3, mu_s < mu_d) with delta below this: after a slow breakaway
-# the base creeps far below round-off speed and the engine's collocation cannot follow it
-# (README, Engine: 409 m of base displacement at delta 0.3 on El Centro). Refused rather than
-# run to a suspect answer; 0.5 is the smallest delta tested against the reference solver.
-RISING_LAW_MIN_DELTA = 0.5
+# the base creeps far below round-off speed; the engine runs such laws without anomalies, but
+# below 0.3 its peaks on El Centro move by 1e-3 to 1e-2 between 1 and 16 segments per step
+# (README, Engine). Refused rather than run to a suspect answer; 0.3 is the smallest delta
+# tested against the reference solver (9.5e-6) and an independent stiff solver (1.5e-11).
+RISING_LAW_MIN_DELTA = 0.3
 # The friction parameters each model reads; the others are carried along but not checked.
 MODEL_PARAMETERS = {"fixed": (), "FM1": ("mu_d",), "FM2": ("mu_d", "mu_ratio"),
                     "FM3": ("mu_d", "mu_ratio", "v_s", "delta")}

@@ -136,7 +136,7 @@ def run_batch(systems: "PhaseSystems | Sequence[PhaseSystems] | PackedSystems",
     per_record = (substeps_for(records.dt) if substeps is None
                   else np.full(len(records.dt), substeps, dtype=np.int32))
     fm3_split = substeps_for(records.dt / per_record, FM3_SLIP_SEGMENT)
-    # rows: every segment end (an FM3 slip segment's too), one more per event; 2x the
+    # rows: every segment end (an FM3 slip segment's too, not its halvings), one more per event; 2x the
     # segments is ample in practice, and a history that fills its rows is refused below
     logged = batch.record[list(history)]
     segments = (records.length[logged] - 1) * per_record[logged] * fm3_split[logged]

@@ -26,7 +26,7 @@ from .friction import FM3, breakaway_force, sliding_force, stribeck_force
 from .modal import SLIP, STICK
 from .phases import (advance, event_g, floor_moment, floor_momentum, holding_force, locate_event,
                      phase_signal, phase_signal_value, rates)
-from .propagate import hermite_extremum, load_phase, modal, modal_factors
+from .propagate import accurate_factors, hermite_extremum, load_phase, modal, modal_factors
 from .stribeck import stribeck_ramp
 
 OUTPUTS = ("base_disp_max", "top_disp_max", "top_acc_max", "drift_max", "base_disp_residual",
@@ -37,12 +37,16 @@ TIME_EPS = 1e-14  # s: a rest of a segment shorter than this is round-off, not t
 GRAZE = 1e-3  # an interior extremum of the phase signal this close to its threshold is checked
 STIFFNESS_TAU = 0.25  # FM3: largest |dF/dv| tau / m_b of a slip segment
 MIN_FRACTION = 1.0 / 64.0  # FM3: the shortest slip segment, as a fraction of a full one
+# a rising law with delta < 1 starts each slip with friction rising as t^(2 delta): the
+# quadratic ramp needs far shorter segments there (El Centro, delta = 0.3: 1.8e-4 off at 1/64)
+RISING_MIN_FRACTION = 1.0 / 4096.0
 REST_SPEED = 1e-9  # FM3: speeds below this fraction of v_s count as rest in `stiffness`
 # an extremum of the cubic Hermite interpolant over a segment of 0.02 s is within 1.3e-3 of
 # the true one (the old engine's peaks at that segment measured against the reference solver)
 PEAK_MARGIN = 5e-3
 PEAK_NEWTON_STEPS = 3  # at most, on a peak inside a segment
 PEAK_RTOL = 1e-10  # a peak inside a segment: relative error left by its search
+CREEP_ROUNDOFF = 1e-13  # a rising law's slip: base speeds below this relative size are round-off
 
 
 @ti.func
@@ -163,6 +167,34 @@ def stiffness(d: ti.f64, vb: ti.f64, ab: ti.f64, tau: ti.f64, F_d: ti.f64, F_s: 
 
 
 @ti.func
+def creep_speed(vb: ti.f64, F: ti.f64, k_p: ti.f64, ub: ti.f64, p: ti.f64, a0: ti.f64, tau: ti.f64,
+                m_t: ti.f64) -> ti.f64:
+    """The round-off in the base speed after a slip segment of tau: its terms' size (start
+    speed, the floors' momentum p, and what the base forces and the ground add over tau)
+    times CREEP_ROUNDOFF. Under a rising law with delta < 1 the base creeps slower than this
+    after a slow breakaway, so a speed this small of the wrong sign is not a halt."""
+    size = ti.abs(vb) + ti.abs(p) / m_t + (ti.abs(a0) + (ti.abs(F) + k_p * ti.abs(ub)) / m_t) * tau
+    return CREEP_ROUNDOFF * size
+
+
+@ti.func
+def holding_limit(stribeck: ti.i32, F_d: ti.f64, F_s: ti.f64, vs: ti.f64, dl: ti.f64, m_t: ti.f64,
+                  h_s: ti.f64) -> ti.f64:
+    """The largest force held in stick: F_s, except under a rising law (FM3, F_s < F_d), where
+    it is the law at the base speed of round-off, CREEP_ROUNDOFF (F_s / m_t) h_s (what the
+    ground and friction add to it over a slip segment). Between the two the base would creep
+    slower than round-off can tell from rest; its halts there are round-off touchdowns, and
+    sliding on from them halted again at once, a few 1e-10 s later, over and over. With
+    delta < 1 the law rises steeply enough for this to matter: 2e-5 F_s above F_s at
+    delta = 0.3; at delta >= 1 it is below round-off."""
+    F_hold = F_s
+    if stribeck == 1 and F_s < F_d:
+        v_round = CREEP_ROUNDOFF * F_s / m_t * h_s
+        F_hold = F_d - (F_d - F_s) * ti.exp(-ti.pow(v_round / vs, dl))
+    return F_hold
+
+
+@ti.func
 def phase_factors(nm: ti.template(), fac_phases, p: ti.i32):
     """Phase p's factors over a segment, an FM3 slip segment and half of one."""
     full = ti.Matrix.zero(ti.f64, nm, 8)
@@ -206,6 +238,10 @@ def simulate_kernel(
         substeps = rec_substeps[r]
         h = dt / substeps
         h_s = h / rec_split[r]  # FM3's slip segments: its collocation needs them shorter
+        F_hold = holding_limit(stribeck, F_d, F_s, vs, dl, m_t, h_s)
+        shortest = MIN_FRACTION * h_s
+        if F_s < F_d and dl < 1.0:
+            shortest = RISING_MIN_FRACTION * h_s
         off = rec_off[r]
         top_row = ti.Vector.zero(ti.f64, 2 * n)
         C_loc = ti.Matrix.zero(ti.f64, n, n)
@@ -273,8 +309,8 @@ def simulate_kernel(
                         else:
                             tau = lead
                     if fm3_slip and tau != h_s:
-                        fac = modal_factors(nm, lam_c, tau)
-                        fac_mid = modal_factors(nm, lam_c, 0.5 * tau)
+                        fac = accurate_factors(nm, lam_c, tau)
+                        fac_mid = accurate_factors(nm, lam_c, 0.5 * tau)
                     elif not fm3_slip and done > 0.0:
                         fac = modal_factors(nm, lam_c, tau)
                     if not cached:
@@ -283,18 +319,22 @@ def simulate_kernel(
                     s1, s2 = 0.0, 0.0  # friction ramp over the segment (FM3 slip)
                     event = False
                     slid = True
+                    creep = 0.0  # a wrong-signed base speed below this is round-off, not a halt
                     if fm3_slip:
                         # at low speed the Stribeck law is stiff: friction falls as the base
                         # speeds up, at a rate |dF/dv| / m_b (the base mass takes a base force
                         # first); segments are halved until that rate times tau is small
                         while (stiffness(d, vb, ab0, tau, F_d, F_s, vs, dl) > STIFFNESS_TAU * m_b
-                               and tau > MIN_FRACTION * h_s):
+                               and tau > shortest):
                             tau *= 0.5
-                            fac = modal_factors(nm, lam_c, tau)
-                            fac_mid = modal_factors(nm, lam_c, 0.5 * tau)
+                            fac = accurate_factors(nm, lam_c, tau)
+                            fac_mid = accurate_factors(nm, lam_c, 0.5 * tau)
+                        p0 = floor_momentum(n, floor, bi, x)
+                        if F_s < F_d:
+                            creep = creep_speed(vb, F, k_p, ub, p0, a0, tau, m_t)
                         s1, s2, slid = stribeck_ramp(nm, pend, cv_c, beta_c, betag_c, fac_mid, fac, y,
-                                                     floor_momentum(n, floor, bi, x), vb, F, a0, sa,
-                                                     tau, m_t, d, F_d, F_s, vs, dl, F_N, 0, dF)
+                                                     p0, vb, F, a0, sa, tau, m_t, d, F_d, F_s, vs, dl,
+                                                     F_N, 0, dF, creep)
                     y1, x1, ub1, vb1 = advance(n, nm, pend, V_c, beta_c, betag_c, floor, bi, m_t, phase, fac,
                                                y, x, ub, vb, F, s1, s2, a0, sa, tau)
                     a1 = a0 + sa * tau
@@ -308,9 +348,9 @@ def simulate_kernel(
                                                a1, sa)
                     if phase == STICK:
                         d = 1.0 if sig1 > 0.0 else -1.0
-                    g1 = event_g(phase, sig1, d, F_s)
+                    g1 = event_g(phase, sig1, d, F_hold)
                     hi, x_hi, ub_hi, vb_hi, F_hi = tau, x1, ub1, vb1, F_end
-                    event = g1 > 0.0 or (phase == SLIP and (g1 == 0.0 or not slid))
+                    event = g1 > creep or (phase == SLIP and (g1 >= creep or not slid))
                     # (not in a slip that starts here from rest: under FM3 its initial
                     # acceleration is zero and its sign only round-off)
                     if not event and (phase == STICK or vb != 0.0):
@@ -318,7 +358,7 @@ def simulate_kernel(
                         d_in = d
                         if phase == STICK:
                             d_in = 1.0 if sig_in > 0.0 else -1.0
-                        if theta > 0.0 and event_g(phase, sig_in, d_in, F_s) > -GRAZE * (
+                        if theta > 0.0 and event_g(phase, sig_in, d_in, F_hold) > -GRAZE * (
                                 ti.abs(sig0) + ti.abs(sig1)):
                             t_in = theta * tau
                             fac_in = modal_factors(nm, lam_c, t_in)
@@ -327,7 +367,7 @@ def simulate_kernel(
                                                                s2, a0, sa, t_in)
                             if event_g(phase, phase_signal_value(n, pend, floor, bi, m_b, k_p, phase, x_in,
                                                                  ub_in, vb_in, a0 + sa * t_in),
-                                       d_in, F_s) >= 0.0:
+                                       d_in, F_hold) >= creep:
                                 event = True
                                 d = d_in
                                 hi, x_hi, ub_hi, vb_hi = t_in, x_in, ub_in, vb_in
@@ -335,7 +375,7 @@ def simulate_kernel(
                     if event:
                         tau, y1, x1, ub1, vb1, s1, s2 = locate_event(
                             n, nm, pend, lam_c, V_c, beta_c, betag_c, cv_c, acc_c, floor, bi, m_b, m_t, k_p,
-                            phase, stribeck, y, x, ub, vb, F, a0, sa, d, F_d, F_s, vs, dl, F_N, hi,
+                            phase, stribeck, y, x, ub, vb, F, a0, sa, d, F_d, F_s, F_hold, vs, dl, F_N, hi,
                             x_hi, ub_hi, vb_hi, F_hi)
                         a1 = a0 + sa * tau
                         F_end = F + (s1 + s2 * tau) * tau
@@ -397,7 +437,7 @@ def simulate_kernel(
                             # else slide on in the direction of the unbalanced force (eq. 9)
                             vb = 0.0
                             F_req = holding_force(n, pend, floor, bi, x, m_b, k_p, ub, a1)
-                            if ti.abs(F_req) <= F_s:
+                            if ti.abs(F_req) <= F_hold:
                                 new_phase = STICK
                                 F = F_req
                             else:
@@ -420,7 +460,13 @@ def simulate_kernel(
                     done += tau
                     if event:
                         events += 1
+                    # a history row at every event and every end of a segment of h_s or h (not
+                    # at the ends of the shorter ones that FM3's stiff slips are halved into)
+                    logged = False
                     if slot >= 0 and row < hist.shape[1]:
+                        rest = h - done
+                        logged = event or ti.abs(rest - h_s * ti.round(rest / h_s)) <= TIME_EPS
+                    if logged:
                         hist[slot, row, 0] = k * dt + j * h + done
                         hist[slot, row, 1] = a1
                         hist[slot, row, 2] = ub

@@ -15,7 +15,8 @@ in stick g = d F_req - F_s (breakaway in direction d), in slip g = -d ub' (the b
 import taichi as ti
 
 from .modal import SLIP, STICK
-from .propagate import SHIFT_MAX, factors_near, ground_forcing, modal_advance, modal_factors, physical
+from .propagate import (SHIFT_MAX, accurate_factors, factors_near, ground_forcing, modal_advance,
+                        modal_factors, physical)
 from .stribeck import stribeck_ramp
 
 TIME_TOL = 1e-11  # s: events are bracketed to this width (the paper asks for 1e-10 s)
@@ -167,10 +168,10 @@ def halt_ramp(n: ti.template(), nm: ti.template(), pend: ti.template(), lam_c, b
     collocated with F(t) = d F_s (kernels/stribeck.py)."""
     s1, s2 = 0.0, 0.0
     if phase == SLIP and stribeck == 1:
-        fac_mid = modal_factors(nm, lam_c, 0.5 * t)
+        fac_mid = accurate_factors(nm, lam_c, 0.5 * t)
         s1, s2, slid = stribeck_ramp(nm, pend, cv_c, beta_c, betag_c, fac_mid, fac, y0,
                                      floor_momentum(n, floor, bi, x0), vb0, F0, a0, sa, t,
-                                     m_t, d, F_d, F_s, vs, dl, F_N, 1, 0.0)
+                                     m_t, d, F_d, F_s, vs, dl, F_N, 1, 0.0, 0.0)
     return s1, s2
 
 
@@ -179,7 +180,7 @@ def locate_event(n: ti.template(), nm: ti.template(), pend: ti.template(), lam_c
                  betag_c, cv_c, acc_c, floor: ti.template(), bi: ti.i32, m_b: ti.f64, m_t: ti.f64, k_p: ti.f64,
                  phase: ti.i32, stribeck: ti.i32, y0, x0, ub0: ti.f64,
                  vb0: ti.f64, F0: ti.f64, a0: ti.f64, sa: ti.f64, d: ti.f64, F_d: ti.f64,
-                 F_s: ti.f64, vs: ti.f64, dl: ti.f64, F_N: ti.f64, hi: ti.f64,
+                 F_s: ti.f64, F_hold: ti.f64, vs: ti.f64, dl: ti.f64, F_N: ti.f64, hi: ti.f64,
                  x1, ub1: ti.f64, vb1: ti.f64, F1: ti.f64):
     """The event time in (0, hi], given g(hi) >= 0 at the trial end state (x1, ub1, vb1, F1),
     and the state there (y, x, ub, vb) with the friction ramp (s1, s2) that led to it:
@@ -193,16 +194,16 @@ def locate_event(n: ti.template(), nm: ti.template(), pend: ti.template(), lam_c
     acc1, ab1 = rates(n, pend, acc_c, floor, bi, m_t, k_p, phase, x1, ub1, a0 + sa * hi, F1)
     q0, dq0 = phase_signal(n, pend, floor, bi, m_b, k_p, phase, x0, acc0, ub0, vb0, ab0, a0, sa)
     q1, dq1 = phase_signal(n, pend, floor, bi, m_b, k_p, phase, x1, acc1, ub1, vb1, ab1, a0 + sa * hi, sa)
-    g0 = event_g(phase, q0, d, F_s)
+    g0 = event_g(phase, q0, d, F_hold)
     y_t, x_t, ub_t, vb_t = y0, x0, ub0, vb0
     s1, s2 = 0.0, 0.0
-    t = hermite_root(g0, sigma * dq0, event_g(phase, q1, d, F_s), sigma * dq1, hi)
+    t = hermite_root(g0, sigma * dq0, event_g(phase, q1, d, F_hold), sigma * dq1, hi)
     if phase == SLIP and stribeck == 1 and F_s < F_d:
         # a rising law's trial ramp flags a halt where the true motion halts, sticks for a
         # moment and breaks away the same way inside the segment, so the base may be moving
         # again at hi: bring hi in until the base is past its halt there
         for _ in range(60):
-            fac = modal_factors(nm, lam_c, hi)
+            fac = accurate_factors(nm, lam_c, hi)
             s1, s2 = halt_ramp(n, nm, pend, lam_c, beta_c, betag_c, cv_c, floor, bi, m_t, phase,
                                stribeck, fac, y0, x0, vb0, F0, a0, sa, hi, d, F_d, F_s, vs, dl, F_N)
             y_t, x_t, ub_t, vb_t = advance(n, nm, pend, V_c, beta_c, betag_c, floor, bi, m_t, phase,
@@ -225,6 +226,8 @@ def locate_event(n: ti.template(), nm: ti.template(), pend: ti.template(), lam_c
         # at round-off, and these factors round differently)
         if stribeck == 0 and t_fac >= 0.0 and lam_max * ti.abs(t - t_fac) < SHIFT_MAX:
             fac = factors_near(nm, lam_c, fac, t_fac, t)
+        elif stribeck == 1:  # FM3's ramps may be steep over the short steps near a halt
+            fac = accurate_factors(nm, lam_c, t)
         else:
             fac = modal_factors(nm, lam_c, t)
         t_fac = t
@@ -236,7 +239,7 @@ def locate_event(n: ti.template(), nm: ti.template(), pend: ti.template(), lam_c
                             F0 + (s1 + s2 * t) * t)
         q, dq = phase_signal(n, pend, floor, bi, m_b, k_p, phase, x_t, acc_t, ub_t, vb_t, ab_t,
                              a0 + sa * t, sa)
-        g = event_g(phase, q, d, F_s)
+        g = event_g(phase, q, d, F_hold)
         dg = sigma * dq
         if g >= 0.0:
             hi = t

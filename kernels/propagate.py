@@ -11,6 +11,8 @@ Buildings have a leading axis in every array (bi); the modal arrays have nm slot
 The hot loop works on a local copy of the current phase's constants (`load_phase`), taken
 again at each phase change: local values need no reloads from memory the kernel also writes.
 """
+import math
+
 import taichi as ti
 
 
@@ -64,6 +66,37 @@ def modal_factors(n: ti.template(), lam_c, tau: ti.f64):
         mag = ti.exp(lam_c[k, 0] * tau)
         fac[k, 0], fac[k, 1] = mag * ti.cos(lam_c[k, 1] * tau), mag * ti.sin(lam_c[k, 1] * tau)
     return integral_factors(n, lam_c, fac, tau)
+
+
+SERIES_MAX = 0.1  # |lam tau| below which accurate_factors sums E3's series
+SERIES_TERMS = 10  # its first term left out is below 1e-19 of E3
+INVERSE_FACTORIALS = tuple(1.0 / math.factorial(m + 3) for m in range(SERIES_TERMS))  # 1 / (m + 3)!
+
+
+@ti.func
+def accurate_factors(n: ti.template(), lam_c, tau: ti.f64):
+    """modal_factors, but to full precision however short the step: E2 and E3 come from
+    differences that cancel as |lam tau| -> 0 (E3 keeps only eps / |lam tau|^3 of its
+    digits), which FM3's steep ramps over tiny steps (a slip that halts at once under a
+    rising law) turn into wrong states. Where |lam tau| < SERIES_MAX:
+    E3 = tau^3 sum_m (lam tau)^m / (m + 3)!, then E2 = tau^2 / 2 + lam E3,
+    E1 = tau + lam E2, e^{lam tau} = 1 + lam E1 (each a small correction, no cancellation)."""
+    fac = modal_factors(n, lam_c, tau)
+    for k in ti.static(range(n)):
+        lr, li = lam_c[k, 0], lam_c[k, 1]
+        if ti.sqrt(lr * lr + li * li) * tau < SERIES_MAX:
+            zr, zi = lr * tau, li * tau
+            sr, si = INVERSE_FACTORIALS[SERIES_TERMS - 1], 0.0  # Horner, last term first
+            for m in ti.static(range(SERIES_TERMS - 2, -1, -1)):
+                p = cmul(sr, si, zr, zi)
+                sr, si = INVERSE_FACTORIALS[m] + p[0], p[1]
+            e3 = ti.Vector([sr * tau ** 3, si * tau ** 3])
+            e2 = cmul(lr, li, e3[0], e3[1]) + ti.Vector([0.5 * tau * tau, 0.0])
+            e1 = cmul(lr, li, e2[0], e2[1]) + ti.Vector([tau, 0.0])
+            e0 = cmul(lr, li, e1[0], e1[1]) + ti.Vector([1.0, 0.0])
+            fac[k, 0], fac[k, 1], fac[k, 2], fac[k, 3] = e0[0], e0[1], e1[0], e1[1]
+            fac[k, 4], fac[k, 5], fac[k, 6], fac[k, 7] = e2[0], e2[1], e3[0], e3[1]
+    return fac
 
 
 @ti.func

@@ -44,10 +44,89 @@ def speed_affine(nm: ti.template(), pend: ti.template(), fac, cv_c, beta_c, beta
 
 
 @ti.func
+def rising_law(d: ti.f64, u: ti.f64, F_d: ti.f64, F_s: ti.f64, vs: ti.f64, dl: ti.f64):
+    """Constantinou's law (F_s < F_d) in its collocation variable u >= 0: u = (|v| / v_s)^delta
+    for delta < 1, |v| / v_s otherwise, so that both the force and the speed have finite
+    slopes at rest (in v itself the force's slope is infinite there for delta < 1, and
+    Newton on it overshoots past v = 0). Returns F, dF/du, v, dv/du."""
+    e, p = ti.max(dl, 1.0), ti.max(1.0, 1.0 / dl)  # F = F_d - (F_d - F_s) exp(-u^e), v = v_s u^p
+    ue1, up1 = 1.0, 1.0  # u^(e - 1), u^(p - 1)
+    if e != 1.0:
+        ue1 = ti.pow(u, e - 1.0)
+    if p != 1.0:
+        up1 = ti.pow(u, p - 1.0)
+    rise = (F_d - F_s) * ti.exp(-ue1 * u)
+    return d * (F_d - rise), d * rise * e * ue1, d * vs * up1 * u, d * vs * p * up1
+
+@ti.func
+def rising_collocation(Am: ti.f64, B1m: ti.f64, B2m: ti.f64, Ae: ti.f64, B1e: ti.f64, B2e: ti.f64,
+                       jm_m: ti.f64, jm_e: ti.f64, je_m: ti.f64, je_e: ti.f64, F0: ti.f64,
+                       F_mid: ti.f64, F_end: ti.f64, tau: ti.f64, d: ti.f64, F_d: ti.f64, F_s: ti.f64,
+                       vs: ti.f64, dl: ti.f64, F_N: ti.f64, halting: ti.i32, creep: ti.f64):
+    """(F_mid, F_end, slid) under Constantinou's law from first guesses of the forces: Newton
+    on the speeds' residuals (the affine speed minus the law's speed) in the law's variable u
+    of each collocation point, kept at u >= 0. The residual falls monotonically with u (more
+    friction, less speed), so a point whose residual stays negative at u = 0 is a halt: even
+    the least sliding friction, F_s, would turn the base round (slid = False), unless it is
+    within `creep` of zero: a speed of round-off (the base creeps slower than that after a
+    slow breakaway at delta < 1, and its sign then means nothing)."""
+    s1, s2 = ramp(F0, F_mid, F_end, tau)
+    u_mid = first_guess(d, F_mid, Am + B1m * s1 + B2m * s2, F_d, F_s, vs, dl)
+    u_end = first_guess(d, F_end, Ae + B1e * s1 + B2e * s2, F_d, F_s, vs, dl)
+    if halting == 1:
+        F_end, u_end = d * F_s, 0.0
+    H_mid, H_end = 0.0, 0.0
+    for _ in range(NEWTON_ITERATIONS):
+        F_mid, kF_mid, v_mid, kv_mid = rising_law(d, u_mid, F_d, F_s, vs, dl)
+        kF_end, v_end, kv_end = 0.0, 0.0, 0.0
+        if halting == 0:
+            F_end, kF_end, v_end, kv_end = rising_law(d, u_end, F_d, F_s, vs, dl)
+        s1, s2 = ramp(F0, F_mid, F_end, tau)
+        H_mid = Am + B1m * s1 + B2m * s2 - v_mid
+        H_end = Ae + B1e * s1 + B2e * s2 - v_end
+        # converged when the speeds' misfit is what a force error of 1e-13 F_N would make
+        misfit = ti.abs(H_mid / jm_m)
+        if halting == 0:
+            misfit += ti.abs(H_end / je_e)
+        if misfit < 1e-13 * F_N:
+            break
+        J11, J12 = jm_m * kF_mid - kv_mid, jm_e * kF_end
+        du_mid, du_end = H_mid / J11, 0.0
+        if halting == 0:
+            J21, J22 = je_m * kF_mid, je_e * kF_end - kv_end
+            det = J11 * J22 - J12 * J21
+            du_mid, du_end = (H_mid * J22 - H_end * J12) / det, (J11 * H_end - J21 * H_mid) / det
+        new_mid, new_end = ti.max(u_mid - du_mid, 0.0), ti.max(u_end - du_end, 0.0)
+        # a point held at rest by its bound while its speed stays negative: a halt
+        halted = ((u_mid == 0.0 and new_mid == 0.0 and d * H_mid < -creep)
+                  or (halting == 0 and u_end == 0.0 and new_end == 0.0 and d * H_end < -creep))
+        u_mid, u_end = new_mid, new_end
+        if halted:
+            break
+    past = (u_mid == 0.0 and d * H_mid < -creep) or (halting == 0 and u_end == 0.0 and d * H_end < -creep)
+    return F_mid, F_end, not past
+
+
+@ti.func
+def first_guess(d: ti.f64, F: ti.f64, v: ti.f64, F_d: ti.f64, F_s: ti.f64, vs: ti.f64,
+                dl: ti.f64) -> ti.f64:
+    """The law's variable u of a collocation point from the guessed force F there and the
+    speed v it would give: read off the force where the law still rises (the speed is then
+    small, and its guess poor), off the speed where the law is nearly flat at F_d (the force
+    then says little about the speed)."""
+    e, p = ti.max(dl, 1.0), ti.max(1.0, 1.0 / dl)
+    rise = (F_d - d * F) / (F_d - F_s)  # exp(-u^e)
+    u = ti.pow(ti.max(d * v, 0.0) / vs, 1.0 / p)
+    if rise > 0.1:
+        u = ti.pow(-ti.log(ti.min(rise, 1.0)), 1.0 / e)
+    return u
+
+
+@ti.func
 def stribeck_ramp(nm: ti.template(), pend: ti.template(), cv_c, beta_c, betag_c, fac_mid, fac_end,
                   y0, p0: ti.f64, vb0: ti.f64, F0: ti.f64, a0: ti.f64, sa: ti.f64, tau: ti.f64, m_t: ti.f64, d: ti.f64,
                   F_d: ti.f64, F_s: ti.f64, vs: ti.f64, dl: ti.f64, F_N: ti.f64, halting: ti.i32,
-                  dF_guess: ti.f64):
+                  dF_guess: ti.f64, creep: ti.f64):
     """(s1, s2, slid): the collocated friction ramp over a slip segment of length tau, from
     a first guess of slope dF_guess. slid is False when the base would halt inside the
     segment (an event for the caller). With halting = 1 the segment ends at the halt:
@@ -61,37 +140,38 @@ def stribeck_ramp(nm: ti.template(), pend: ti.template(), cv_c, beta_c, betag_c,
     jm_m, jm_e = (4.0 * B1m - 4.0 * B2m / tau) / tau, (-B1m + 2.0 * B2m / tau) / tau
     je_m, je_e = (4.0 * B1e - 4.0 * B2e / tau) / tau, (-B1e + 2.0 * B2e / tau) / tau
     F_mid, F_end = F0 + 0.5 * dF_guess * tau, F0 + dF_guess * tau
-    if halting == 1:
-        F_end = d * F_s
     slid = True
-    rising = F_s < F_d  # Constantinou's law: friction rises with speed from F_s at rest
-    for _ in range(NEWTON_ITERATIONS):
-        s1, s2 = ramp(F0, F_mid, F_end, tau)
-        v_mid = Am + B1m * s1 + B2m * s2
-        v_end = Ae + B1e * s1 + B2e * s2
-        past = d * v_mid <= 0.0 or (halting == 0 and d * v_end <= 0.0)
-        slid = not past
-        if past and not rising:
-            if halting == 1:
-                F_mid = d * F_s  # past the halt: the law's limit at v -> 0
-            break
-        # under a rising law an iterate past v = 0 is Newton's overshoot from the steep law
-        # near rest, not yet a halt: Newton goes on (the law read at |v| there)
-        law_mid, k_mid = stribeck_force(d, v_mid, F_d, F_s, vs, dl)
-        R_mid = F_mid - law_mid
-        J11 = 1.0 - k_mid * jm_m
+    if F_s < F_d:  # Constantinou's law: friction rises with speed from F_s at rest
+        F_mid, F_end, slid = rising_collocation(Am, B1m, B2m, Ae, B1e, B2e, jm_m, jm_e, je_m, je_e,
+                                                F0, F_mid, F_end, tau, d, F_d, F_s, vs, dl, F_N,
+                                                halting, creep)
+    else:
         if halting == 1:
-            F_mid -= R_mid / J11
-            if ti.abs(R_mid) < 1e-13 * F_N:
+            F_end = d * F_s
+        for _ in range(NEWTON_ITERATIONS):
+            s1, s2 = ramp(F0, F_mid, F_end, tau)
+            v_mid = Am + B1m * s1 + B2m * s2
+            v_end = Ae + B1e * s1 + B2e * s2
+            if d * v_mid <= 0.0 or (halting == 0 and d * v_end <= 0.0):
+                slid = False
+                if halting == 1:
+                    F_mid = d * F_s  # past the halt: the law's limit at v -> 0
                 break
-        else:
-            law_end, k_end = stribeck_force(d, v_end, F_d, F_s, vs, dl)
-            R_end = F_end - law_end
-            J12, J21, J22 = -k_mid * jm_e, -k_end * je_m, 1.0 - k_end * je_e
-            det = J11 * J22 - J12 * J21
-            F_mid -= (R_mid * J22 - R_end * J12) / det
-            F_end -= (J11 * R_end - J21 * R_mid) / det
-            if ti.abs(R_mid) + ti.abs(R_end) < 1e-13 * F_N:
-                break
+            law_mid, k_mid = stribeck_force(d, v_mid, F_d, F_s, vs, dl)
+            R_mid = F_mid - law_mid
+            J11 = 1.0 - k_mid * jm_m
+            if halting == 1:
+                F_mid -= R_mid / J11
+                if ti.abs(R_mid) < 1e-13 * F_N:
+                    break
+            else:
+                law_end, k_end = stribeck_force(d, v_end, F_d, F_s, vs, dl)
+                R_end = F_end - law_end
+                J12, J21, J22 = -k_mid * jm_e, -k_end * je_m, 1.0 - k_end * je_e
+                det = J11 * J22 - J12 * J21
+                F_mid -= (R_mid * J22 - R_end * J12) / det
+                F_end -= (J11 * R_end - J21 * R_mid) / det
+                if ti.abs(R_mid) + ti.abs(R_end) < 1e-13 * F_N:
+                    break
     s1, s2 = ramp(F0, F_mid, F_end, tau)
     return s1, s2, slid

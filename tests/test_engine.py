@@ -299,3 +299,56 @@ def test_factors_shifted_by_the_series_equal_the_factors_computed_afresh(taichi)
 
     both(lam_c, t0, t, out)
     assert np.abs(out[1] - out[0]).max() <= 1e-14 * np.abs(out[0]).max()
+
+
+def test_accurate_factors_keep_full_precision_on_tiny_steps(taichi):
+    # E1, E2, E3 are the integrals of e^{lam (tau - t)} times 1, t, t^2 / 2 over the step (their
+    # definition, kernels/propagate.py); quadrature of that definition is the reference. The
+    # closed forms cancel as |lam tau| -> 0: modal_factors' factors measured up to 7e9 times
+    # off (E3 at |lam tau| = 1e-7). accurate_factors sums E3's series below |lam tau| = 0.1:
+    # measured 1.3e-14 of each factor at most (the quadrature's own tolerance is 2e-14), from
+    # |lam tau| = 1e-9 to 0.3; 1e-13 allowed.
+    import taichi as ti
+    from scipy import integrate
+    from kernels.propagate import accurate_factors, modal_factors
+
+    lam = np.array([[-0.3, 20.0], [-2.0, 95.0], [-0.01, 3.0]])
+    lam_c = np.zeros((3, 4))
+    lam_c[:, :2] = lam
+    inv = 1.0 / (lam[:, 0] + 1j * lam[:, 1])
+    lam_c[:, 2], lam_c[:, 3] = inv.real, inv.imag
+    taus = np.array([1e-7, 1e-5, 1e-3, 3e-3]) / 95.0 * np.array([1.0, 1.0, 1.0, 100.0])
+    out = np.zeros((2, len(taus), 3, 8))
+
+    @ti.kernel
+    def both(lam_in: ti.types.ndarray(), taus: ti.types.ndarray(), out: ti.types.ndarray()):
+        for j in range(taus.shape[0]):
+            lc = ti.Matrix.zero(ti.f64, 3, 4)
+            for k in ti.static(range(3)):
+                for c in ti.static(range(4)):
+                    lc[k, c] = lam_in[k, c]
+            plain, accurate = modal_factors(3, lc, taus[j]), accurate_factors(3, lc, taus[j])
+            for k in ti.static(range(3)):
+                for c in ti.static(range(8)):
+                    out[0, j, k, c], out[1, j, k, c] = plain[k, c], accurate[k, c]
+
+    both(lam_c, taus, out)
+    worst_plain, worst = 0.0, 0.0
+    for j, tau in enumerate(taus):
+        for k, (lr, li) in enumerate(lam):
+            z = complex(lr, li)
+            ref = [np.exp(z * tau)]
+            for w in (lambda t: 1.0, lambda t: t, lambda t: t * t / 2):
+                parts = [integrate.quad(lambda t: f(np.exp(z * (tau - t)) * w(t)), 0.0, tau,
+                                        epsabs=0.0, epsrel=2e-14, limit=200)[0]
+                         for f in (np.real, np.imag)]
+                ref.append(complex(*parts))
+            for m, r in enumerate(ref):
+                for which, got in enumerate(out[:, j, k, 2 * m:2 * m + 2]):
+                    err = abs(complex(*got) - r) / abs(r)
+                    if which:
+                        worst = max(worst, err)
+                    else:
+                        worst_plain = max(worst_plain, err)
+    assert worst <= 1e-13
+    assert worst_plain > 1e-6  # the cancellation accurate_factors is there for

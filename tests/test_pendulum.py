@@ -233,17 +233,17 @@ def test_reference_solver_creeps_from_rest_under_a_rising_law_with_delta_0_3(elc
     # round-off for milliseconds. The reference solver's explicit steps dip the speed below
     # zero there; read as halts they stop the base, which breaks away again at once (more
     # than 1000 events: RuntimeError) unless the friction past v = 0 is the breakaway force
-    # and a dip of round-off is not a halt. It then agrees with the engine (16 segments per
-    # step; the engine itself flags a few segments of that creep as anomalies, see below):
-    # measured 2.4e-5, 1e-4 allowed.
+    # and a dip of round-off is not a halt. It then agrees with the engine at its default
+    # segments, which runs it without anomalies: measured 9.5e-6 (2.3e-6 at 16 segments a
+    # step; 1.8e-4 before slip starts were cut to 1/4096 of a segment); 3e-5 allowed.
     rec = load_record(str(elcentro), duration=3.0)
     empty = np.zeros((0, 0))
     ref = reference_response(empty, empty, empty, 1000.0, rec.acc, rec.dt, "FM3", 0.10,
                              mu_s=0.05, v_s=0.0423, delta=0.3, g=G)
     assert ref.transitions == 11
-    res = simulate(rigid_block(1000.0), rec.acc, rec.dt, FM3, mu_d=0.10, mu_s=0.05, delta=0.3,
-                   substeps=16)
-    assert res.peaks["base_disp_max"][0] == pytest.approx(ref.base_disp_max, rel=1e-4)
+    res = simulate(rigid_block(1000.0), rec.acc, rec.dt, FM3, mu_d=0.10, mu_s=0.05, delta=0.3)
+    assert (res.peaks["transitions"][0], res.peaks["anomalies"][0]) == (11, 0)
+    assert res.peaks["base_disp_max"][0] == pytest.approx(ref.base_disp_max, rel=3e-5)
 
 
 RAMP = 0.5 * 0.01 * np.arange(301)  # ug'' = 0.5 t: breakaway at mu_s g / 0.5 = 0.98 s
@@ -268,10 +268,46 @@ def test_engine_creeps_from_a_slow_breakaway_under_a_rising_law(building, rel, r
         assert res.peaks[q][0] == pytest.approx(getattr(ref, q), rel=rel), q
 
 
-@pytest.mark.xfail(strict=True, reason="known limit: after a slow breakaway under a rising law "
-                   "with delta = 0.3 the base creeps far below round-off speed; the engine's "
-                   "collocation cannot follow it and segments end at the event limit "
-                   "(counted as anomalies), and the reference solver stops loudly")
-def test_engine_creeps_under_a_rising_law_with_delta_0_3_without_anomalies():
-    res = simulate(rigid_block(1000.0), RAMP, 0.01, FM3, mu_d=0.10, mu_s=0.05, delta=0.3)
-    assert res.peaks["anomalies"][0] == 0
+# A rigid block after its slow breakaway under the ramp, delta < 0.5: its speed w obeys
+#     dw/dt = 0.5 t - g mu(w) - (g / R) x,  dx/dt = w  (mu: Constantinou's law, as above),
+# a stiff ODE whose slope in w is infinite at rest. Reference: scipy's Radau (implicit, with
+# the Jacobian) from the quasi-static creep w0 = 1e-14 m/s (where mu(w0) g = 0.5 t): the base
+# has slid under 1e-15 m by then, and the ODE forgets its start at once (two starts, 1e-14
+# and 1e-13 m/s, agree to 2e-14).
+
+def creeping_block(delta, radius, w0=1e-14, T=3.0):
+    rise = G * (FAST - SLOW)
+    s0 = 2.0 * rise * (1.0 - math.exp(-(w0 / V_S) ** delta))  # 0.5 s0 = g (mu(w0) - mu_s)
+    kr = G / radius
+
+    def f(t, y):
+        z = max(y[0], 0.0) / V_S
+        return [0.5 * t - G * FAST + rise * math.exp(-z ** delta) - kr * y[1], y[0]]
+
+    def jac(t, y):
+        z = max(y[0], 1e-300) / V_S
+        return [[-rise * delta * z ** (delta - 1) / V_S * math.exp(-z ** delta), -kr], [1.0, 0.0]]
+
+    t0 = SLOW * G / 0.5 + s0
+    sol = integrate.solve_ivp(f, (t0, T), [w0, 0.0], method="Radau", jac=jac, rtol=1e-12,
+                              atol=[1e-20, 1e-20])
+    assert sol.success
+    return sol.y[:, -1]
+
+
+@pytest.mark.parametrize("delta", [0.1, 0.2, 0.3])
+@pytest.mark.parametrize("radius", [math.inf, 2.0], ids=["flat", "pendulum"])
+def test_engine_creeps_under_a_rising_law_below_delta_0_5_as_a_stiff_solver_integrates(delta, radius):
+    # After the breakaway the base creeps far below round-off speed (1e-20 m/s and less at
+    # first); the collocation in the law's variable u = (|v| / v_s)^delta follows it, and a
+    # wrong-signed speed of round-off is not a halt: one slip, no anomalies. Measured against
+    # the Radau solution above: at most 1.9e-10 on the final speed and distance; 1e-9 allowed.
+    # (Before, Newton in the force overshot past v = 0 and the base stopped 32 times a segment.)
+    w, x = creeping_block(delta, radius)
+    w_other, x_other = creeping_block(delta, radius, w0=1e-13)
+    assert x_other == pytest.approx(x, rel=1e-12)
+    res = simulate(rigid_block(1000.0), RAMP, 0.01, FM3, radius=radius, mu_d=FAST, mu_s=SLOW,
+                   v_s=V_S, delta=delta, history=[0])
+    assert (res.peaks["transitions"][0], res.peaks["reversals"][0], res.peaks["anomalies"][0]) == (1, 0, 0)
+    assert -res.histories[0]["base_vel"][-1] == pytest.approx(w, rel=1e-9)
+    assert -res.peaks["base_disp_residual"][0] == pytest.approx(x, rel=1e-9)
