@@ -4,7 +4,8 @@ collocation: at the segment's middle and end it equals the Stribeck law of the b
 there (a Lobatto IIIA-type rule, fourth order). Everything else stays in closed form: the base
 speed at any t is affine in (s1, s2), so the collocation is a 2 x 2 Newton solve on scalars.
 A slip that halts at the segment's end has F = d F_s there (the law at v -> 0) and only the
-middle value is solved for.
+middle value is solved for. Under a rising law (Constantinou's, F_s < F_d) the unknowns are
+the law's variable at the two points instead of the forces (`rising_collocation`).
 """
 import taichi as ti
 
@@ -130,8 +131,8 @@ def stribeck_ramp(nm: ti.template(), pend: ti.template(), cv_c, beta_c, betag_c,
     """(s1, s2, slid): the collocated friction ramp over a slip segment of length tau, from
     a first guess of slope dF_guess. slid is False when the base would halt inside the
     segment (an event for the caller). With halting = 1 the segment ends at the halt:
-    F(tau) = d F_s. Under a rising law (F_s < F_d) slid is read off the converged ramp: an
-    iterate past v = 0 is Newton's overshoot, not yet a halt."""
+    F(tau) = d F_s. Under a rising law (F_s < F_d) Newton runs in the law's variable instead
+    (rising_collocation), and a wrong-signed speed within `creep` of zero is not a halt."""
     Am, B1m, B2m = speed_affine(nm, pend, fac_mid, cv_c, beta_c, betag_c, y0, p0, vb0, F0, a0, sa,
                                 0.5 * tau, m_t)
     Ae, B1e, B2e = speed_affine(nm, pend, fac_end, cv_c, beta_c, betag_c, y0, p0, vb0, F0, a0, sa,
