@@ -228,22 +228,25 @@ def test_engine_agrees_with_the_reference_solver_on_both_isolators(elcentro10, b
 
 # --- chattering at a slip start under a rising law with delta < 1 ------------------------------
 
-def test_reference_solver_creeps_from_rest_under_a_rising_law_with_delta_0_3(elcentro):
+@pytest.mark.parametrize("radius", [math.inf, 2.0], ids=["flat", "pendulum"])
+def test_reference_solver_creeps_from_rest_under_a_rising_law_with_delta_0_3(elcentro, radius):
     # delta = 0.3: the law is so steep at rest that after a breakaway the base creeps below
     # round-off for milliseconds. The reference solver's explicit steps dip the speed below
     # zero there; read as halts they stop the base, which breaks away again at once (more
     # than 1000 events: RuntimeError) unless the friction past v = 0 is the breakaway force
     # and a dip of round-off is not a halt. It then agrees with the engine at its default
-    # segments, which runs it without anomalies: measured 9.5e-6 (2.3e-6 at 16 segments a
-    # step; 1.8e-4 before slip starts were cut to 1/4096 of a segment); 3e-5 allowed.
+    # segments, which runs it without anomalies: measured 9.5e-6 flat, 2.1e-5 on the pendulum
+    # (flat: 2.3e-6 at 16 segments a step, 1.8e-4 before slip starts were cut to 1/4096 of a
+    # segment); 6e-5 allowed.
     rec = load_record(str(elcentro), duration=3.0)
     empty = np.zeros((0, 0))
     ref = reference_response(empty, empty, empty, 1000.0, rec.acc, rec.dt, "FM3", 0.10,
-                             mu_s=0.05, v_s=0.0423, delta=0.3, g=G)
+                             mu_s=0.05, v_s=0.0423, delta=0.3, g=G, radius=radius)
     assert ref.transitions == 11
-    res = simulate(rigid_block(1000.0), rec.acc, rec.dt, FM3, mu_d=0.10, mu_s=0.05, delta=0.3)
+    res = simulate(rigid_block(1000.0), rec.acc, rec.dt, FM3, radius=radius, mu_d=0.10, mu_s=0.05,
+                   delta=0.3)
     assert (res.peaks["transitions"][0], res.peaks["anomalies"][0]) == (11, 0)
-    assert res.peaks["base_disp_max"][0] == pytest.approx(ref.base_disp_max, rel=3e-5)
+    assert res.peaks["base_disp_max"][0] == pytest.approx(ref.base_disp_max, rel=6e-5)
 
 
 RAMP = 0.5 * 0.01 * np.arange(301)  # ug'' = 0.5 t: breakaway at mu_s g / 0.5 = 0.98 s
