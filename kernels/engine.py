@@ -178,7 +178,7 @@ def creep_speed(vb: ti.f64, F: ti.f64, k_p: ti.f64, ub: ti.f64, p: ti.f64, a0: t
 
 
 @ti.func
-def holding_limit(stribeck: ti.i32, F_d: ti.f64, F_s: ti.f64, vs: ti.f64, dl: ti.f64, m_t: ti.f64,
+def holding_limit(rising: ti.i32, F_d: ti.f64, F_s: ti.f64, vs: ti.f64, dl: ti.f64, m_t: ti.f64,
                   h_s: ti.f64) -> ti.f64:
     """The largest force held in stick: F_s, except under a rising law (FM3, F_s < F_d), where
     it is the law at the base speed of round-off, CREEP_ROUNDOFF (F_s / m_t) h_s (what the
@@ -188,7 +188,7 @@ def holding_limit(stribeck: ti.i32, F_d: ti.f64, F_s: ti.f64, vs: ti.f64, dl: ti
     delta < 1 the law rises steeply enough for this to matter: 2e-5 F_s above F_s at
     delta = 0.3; at delta >= 1 it is below round-off."""
     F_hold = F_s
-    if stribeck == 1 and F_s < F_d:
+    if rising:
         v_round = CREEP_ROUNDOFF * F_s / m_t * h_s
         F_hold = F_d - (F_d - F_s) * ti.exp(-ti.pow(v_round / vs, dl))
     return F_hold
@@ -238,9 +238,10 @@ def simulate_kernel(
         substeps = rec_substeps[r]
         h = dt / substeps
         h_s = h / rec_split[r]  # FM3's slip segments: its collocation needs them shorter
-        F_hold = holding_limit(stribeck, F_d, F_s, vs, dl, m_t, h_s)
+        rising = stribeck == 1 and F_s < F_d  # Constantinou's law: friction rising with speed
+        F_hold = holding_limit(rising, F_d, F_s, vs, dl, m_t, h_s)
         shortest = MIN_FRACTION * h_s
-        if F_s < F_d and dl < 1.0:
+        if rising and dl < 1.0:
             shortest = RISING_MIN_FRACTION * h_s
         off = rec_off[r]
         top_row = ti.Vector.zero(ti.f64, 2 * n)
@@ -330,7 +331,7 @@ def simulate_kernel(
                             fac = accurate_factors(nm, lam_c, tau)
                             fac_mid = accurate_factors(nm, lam_c, 0.5 * tau)
                         p0 = floor_momentum(n, floor, bi, x)
-                        if F_s < F_d:
+                        if rising:
                             creep = creep_speed(vb, F, k_p, ub, p0, a0, tau, m_t)
                         s1, s2, slid = stribeck_ramp(nm, pend, cv_c, beta_c, betag_c, fac_mid, fac, y,
                                                      p0, vb, F, a0, sa, tau, m_t, d, F_d, F_s, vs, dl,

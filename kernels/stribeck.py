@@ -45,12 +45,19 @@ def speed_affine(nm: ti.template(), pend: ti.template(), fac, cv_c, beta_c, beta
 
 
 @ti.func
+def rising_powers(dl: ti.f64):
+    """(e, p) of Constantinou's law in its variable u: F = F_d - (F_d - F_s) exp(-u^e),
+    v = v_s u^p, both >= 1 (u = (|v| / v_s)^delta for delta < 1, |v| / v_s otherwise)."""
+    return ti.max(dl, 1.0), ti.max(1.0, 1.0 / dl)
+
+
+@ti.func
 def rising_law(d: ti.f64, u: ti.f64, F_d: ti.f64, F_s: ti.f64, vs: ti.f64, dl: ti.f64):
     """Constantinou's law (F_s < F_d) in its collocation variable u >= 0: u = (|v| / v_s)^delta
     for delta < 1, |v| / v_s otherwise, so that both the force and the speed have finite
     slopes at rest (in v itself the force's slope is infinite there for delta < 1, and
     Newton on it overshoots past v = 0). Returns F, dF/du, v, dv/du."""
-    e, p = ti.max(dl, 1.0), ti.max(1.0, 1.0 / dl)  # F = F_d - (F_d - F_s) exp(-u^e), v = v_s u^p
+    e, p = rising_powers(dl)
     ue1, up1 = 1.0, 1.0  # u^(e - 1), u^(p - 1)
     if e != 1.0:
         ue1 = ti.pow(u, e - 1.0)
@@ -58,6 +65,7 @@ def rising_law(d: ti.f64, u: ti.f64, F_d: ti.f64, F_s: ti.f64, vs: ti.f64, dl: t
         up1 = ti.pow(u, p - 1.0)
     rise = (F_d - F_s) * ti.exp(-ue1 * u)
     return d * (F_d - rise), d * rise * e * ue1, d * vs * up1 * u, d * vs * p * up1
+
 
 @ti.func
 def rising_collocation(Am: ti.f64, B1m: ti.f64, B2m: ti.f64, Ae: ti.f64, B1e: ti.f64, B2e: ti.f64,
@@ -115,7 +123,7 @@ def first_guess(d: ti.f64, F: ti.f64, v: ti.f64, F_d: ti.f64, F_s: ti.f64, vs: t
     speed v it would give: read off the force where the law still rises (the speed is then
     small, and its guess poor), off the speed where the law is nearly flat at F_d (the force
     then says little about the speed)."""
-    e, p = ti.max(dl, 1.0), ti.max(1.0, 1.0 / dl)
+    e, p = rising_powers(dl)
     rise = (F_d - d * F) / (F_d - F_s)  # exp(-u^e)
     u = ti.pow(ti.max(d * v, 0.0) / vs, 1.0 / p)
     if rise > 0.1:
