@@ -178,23 +178,6 @@ def creep_speed(vb: ti.f64, F: ti.f64, k_p: ti.f64, ub: ti.f64, p: ti.f64, a0: t
 
 
 @ti.func
-def holding_limit(rising: ti.i32, F_d: ti.f64, F_s: ti.f64, vs: ti.f64, dl: ti.f64, m_t: ti.f64,
-                  h_s: ti.f64) -> ti.f64:
-    """The largest force held in stick: F_s, except under a rising law (FM3, F_s < F_d), where
-    it is the law at the base speed of round-off, CREEP_ROUNDOFF (F_s / m_t) h_s (what the
-    ground and friction add to it over a slip segment). Between the two the base would creep
-    slower than round-off can tell from rest; its halts there are round-off touchdowns, and
-    sliding on from them halted again at once, a few 1e-10 s later, over and over. With
-    delta < 1 the law rises steeply enough for this to matter: 2e-5 F_s above F_s at
-    delta = 0.3; at delta >= 1 it is below round-off."""
-    F_hold = F_s
-    if rising:
-        v_round = CREEP_ROUNDOFF * F_s / m_t * h_s
-        F_hold = F_d - (F_d - F_s) * ti.exp(-ti.pow(v_round / vs, dl))
-    return F_hold
-
-
-@ti.func
 def phase_factors(nm: ti.template(), fac_phases, p: ti.i32):
     """Phase p's factors over a segment, an FM3 slip segment and half of one."""
     full = ti.Matrix.zero(ti.f64, nm, 8)
@@ -239,7 +222,6 @@ def simulate_kernel(
         h = dt / substeps
         h_s = h / rec_split[r]  # FM3's slip segments: its collocation needs them shorter
         rising = stribeck == 1 and F_s < F_d  # Constantinou's law: friction rising with speed
-        F_hold = holding_limit(rising, F_d, F_s, vs, dl, m_t, h_s)
         shortest = MIN_FRACTION * h_s
         if rising and dl < 1.0:
             shortest = RISING_MIN_FRACTION * h_s
@@ -335,7 +317,7 @@ def simulate_kernel(
                             creep = creep_speed(vb, F, k_p, ub, p0, a0, tau, m_t)
                         s1, s2, slid = stribeck_ramp(nm, pend, cv_c, beta_c, betag_c, fac_mid, fac, y,
                                                      p0, vb, F, a0, sa, tau, m_t, d, F_d, F_s, vs, dl,
-                                                     F_N, 0, dF, creep)
+                                                     F_N, 0, dF)
                     y1, x1, ub1, vb1 = advance(n, nm, pend, V_c, beta_c, betag_c, floor, bi, m_t, phase, fac,
                                                y, x, ub, vb, F, s1, s2, a0, sa, tau)
                     a1 = a0 + sa * tau
@@ -349,7 +331,7 @@ def simulate_kernel(
                                                a1, sa)
                     if phase == STICK:
                         d = 1.0 if sig1 > 0.0 else -1.0
-                    g1 = event_g(phase, sig1, d, F_hold)
+                    g1 = event_g(phase, sig1, d, F_s)
                     hi, x_hi, ub_hi, vb_hi, F_hi = tau, x1, ub1, vb1, F_end
                     event = g1 > creep or (phase == SLIP and (g1 >= creep or not slid))
                     # (not in a slip that starts here from rest: under FM3 its initial
@@ -359,7 +341,7 @@ def simulate_kernel(
                         d_in = d
                         if phase == STICK:
                             d_in = 1.0 if sig_in > 0.0 else -1.0
-                        if theta > 0.0 and event_g(phase, sig_in, d_in, F_hold) > -GRAZE * (
+                        if theta > 0.0 and event_g(phase, sig_in, d_in, F_s) > -GRAZE * (
                                 ti.abs(sig0) + ti.abs(sig1)):
                             t_in = theta * tau
                             fac_in = modal_factors(nm, lam_c, t_in)
@@ -368,7 +350,7 @@ def simulate_kernel(
                                                                s2, a0, sa, t_in)
                             if event_g(phase, phase_signal_value(n, pend, floor, bi, m_b, k_p, phase, x_in,
                                                                  ub_in, vb_in, a0 + sa * t_in),
-                                       d_in, F_hold) >= creep:
+                                       d_in, F_s) >= creep:
                                 event = True
                                 d = d_in
                                 hi, x_hi, ub_hi, vb_hi = t_in, x_in, ub_in, vb_in
@@ -376,7 +358,7 @@ def simulate_kernel(
                     if event:
                         tau, y1, x1, ub1, vb1, s1, s2 = locate_event(
                             n, nm, pend, lam_c, V_c, beta_c, betag_c, cv_c, acc_c, floor, bi, m_b, m_t, k_p,
-                            phase, stribeck, y, x, ub, vb, F, a0, sa, d, F_d, F_s, F_hold, vs, dl, F_N, hi,
+                            phase, stribeck, y, x, ub, vb, F, a0, sa, d, F_d, F_s, vs, dl, F_N, hi,
                             x_hi, ub_hi, vb_hi, F_hi)
                         a1 = a0 + sa * tau
                         F_end = F + (s1 + s2 * tau) * tau
@@ -438,7 +420,7 @@ def simulate_kernel(
                             # else slide on in the direction of the unbalanced force (eq. 9)
                             vb = 0.0
                             F_req = holding_force(n, pend, floor, bi, x, m_b, k_p, ub, a1)
-                            if ti.abs(F_req) <= F_hold:
+                            if ti.abs(F_req) <= F_s:
                                 new_phase = STICK
                                 F = F_req
                             else:

@@ -71,14 +71,12 @@ def rising_law(d: ti.f64, u: ti.f64, F_d: ti.f64, F_s: ti.f64, vs: ti.f64, dl: t
 def rising_collocation(Am: ti.f64, B1m: ti.f64, B2m: ti.f64, Ae: ti.f64, B1e: ti.f64, B2e: ti.f64,
                        jm_m: ti.f64, jm_e: ti.f64, je_m: ti.f64, je_e: ti.f64, F0: ti.f64,
                        F_mid: ti.f64, F_end: ti.f64, tau: ti.f64, d: ti.f64, F_d: ti.f64, F_s: ti.f64,
-                       vs: ti.f64, dl: ti.f64, F_N: ti.f64, halting: ti.i32, creep: ti.f64):
+                       vs: ti.f64, dl: ti.f64, F_N: ti.f64, halting: ti.i32):
     """(F_mid, F_end, slid) under Constantinou's law from first guesses of the forces: Newton
     on the speeds' residuals (the affine speed minus the law's speed) in the law's variable u
     of each collocation point, kept at u >= 0. The residual falls monotonically with u (more
     friction, less speed), so a point whose residual stays negative at u = 0 is a halt: even
-    the least sliding friction, F_s, would turn the base round (slid = False), unless it is
-    within `creep` of zero: a speed of round-off (the base creeps slower than that after a
-    slow breakaway at delta < 1, and its sign then means nothing)."""
+    the least sliding friction, F_s, would turn the base round (slid = False)."""
     s1, s2 = ramp(F0, F_mid, F_end, tau)
     u_mid = first_guess(d, F_mid, Am + B1m * s1 + B2m * s2, F_d, F_s, vs, dl)
     u_end = first_guess(d, F_end, Ae + B1e * s1 + B2e * s2, F_d, F_s, vs, dl)
@@ -107,12 +105,12 @@ def rising_collocation(Am: ti.f64, B1m: ti.f64, B2m: ti.f64, Ae: ti.f64, B1e: ti
             du_mid, du_end = (H_mid * J22 - H_end * J12) / det, (J11 * H_end - J21 * H_mid) / det
         new_mid, new_end = ti.max(u_mid - du_mid, 0.0), ti.max(u_end - du_end, 0.0)
         # a point held at rest by its bound while its speed stays negative: a halt
-        halted = ((u_mid == 0.0 and new_mid == 0.0 and d * H_mid < -creep)
-                  or (halting == 0 and u_end == 0.0 and new_end == 0.0 and d * H_end < -creep))
+        halted = ((u_mid == 0.0 and new_mid == 0.0 and d * H_mid < 0.0)
+                  or (halting == 0 and u_end == 0.0 and new_end == 0.0 and d * H_end < 0.0))
         u_mid, u_end = new_mid, new_end
         if halted:
             break
-    past = (u_mid == 0.0 and d * H_mid < -creep) or (halting == 0 and u_end == 0.0 and d * H_end < -creep)
+    past = (u_mid == 0.0 and d * H_mid < 0.0) or (halting == 0 and u_end == 0.0 and d * H_end < 0.0)
     return F_mid, F_end, not past
 
 
@@ -135,12 +133,12 @@ def first_guess(d: ti.f64, F: ti.f64, v: ti.f64, F_d: ti.f64, F_s: ti.f64, vs: t
 def stribeck_ramp(nm: ti.template(), pend: ti.template(), cv_c, beta_c, betag_c, fac_mid, fac_end,
                   y0, p0: ti.f64, vb0: ti.f64, F0: ti.f64, a0: ti.f64, sa: ti.f64, tau: ti.f64, m_t: ti.f64, d: ti.f64,
                   F_d: ti.f64, F_s: ti.f64, vs: ti.f64, dl: ti.f64, F_N: ti.f64, halting: ti.i32,
-                  dF_guess: ti.f64, creep: ti.f64):
+                  dF_guess: ti.f64):
     """(s1, s2, slid): the collocated friction ramp over a slip segment of length tau, from
     a first guess of slope dF_guess. slid is False when the base would halt inside the
     segment (an event for the caller). With halting = 1 the segment ends at the halt:
     F(tau) = d F_s. Under a rising law (F_s < F_d) Newton runs in the law's variable instead
-    (rising_collocation), and a wrong-signed speed within `creep` of zero is not a halt."""
+    (rising_collocation)."""
     Am, B1m, B2m = speed_affine(nm, pend, fac_mid, cv_c, beta_c, betag_c, y0, p0, vb0, F0, a0, sa,
                                 0.5 * tau, m_t)
     Ae, B1e, B2e = speed_affine(nm, pend, fac_end, cv_c, beta_c, betag_c, y0, p0, vb0, F0, a0, sa,
@@ -153,7 +151,7 @@ def stribeck_ramp(nm: ti.template(), pend: ti.template(), cv_c, beta_c, betag_c,
     if F_s < F_d:  # Constantinou's law: friction rises with speed from F_s at rest
         F_mid, F_end, slid = rising_collocation(Am, B1m, B2m, Ae, B1e, B2e, jm_m, jm_e, je_m, je_e,
                                                 F0, F_mid, F_end, tau, d, F_d, F_s, vs, dl, F_N,
-                                                halting, creep)
+                                                halting)
     else:
         if halting == 1:
             F_end = d * F_s
