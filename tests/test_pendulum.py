@@ -249,6 +249,24 @@ def test_reference_solver_creeps_from_rest_under_a_rising_law_with_delta_0_3(elc
     assert res.peaks["base_disp_max"][0] == pytest.approx(ref.base_disp_max, rel=6e-5)
 
 
+@pytest.mark.parametrize("radius", [math.inf, 2.0], ids=["flat", "pendulum"])
+def test_engine_slides_fast_under_a_rising_law_with_delta_0_3_as_the_reference_solver(elcentro,
+                                                                                       radius):
+    # 10 s of El Centro, friction rising from 0.04 to 0.08 with delta = 0.3: the block slides
+    # fast enough for the law to be nearly flat at mu_d, where a force says little about the
+    # speed, so the collocation's first guess of its variable u comes from the speed there.
+    # Measured against the reference solver (DOP853): 3.4e-5 flat, 5.1e-5 on the pendulum;
+    # 1.5e-4 allowed (guessing u from the force alone: 0.13 and 4.8e-3 off).
+    rec = load_record(str(elcentro), duration=10.0)
+    empty = np.zeros((0, 0))
+    ref = reference_response(empty, empty, empty, 1000.0, rec.acc, rec.dt, "FM3", 0.08,
+                             mu_s=0.04, v_s=0.0423, delta=0.3, g=G, radius=radius)
+    res = simulate(rigid_block(1000.0), rec.acc, rec.dt, FM3, radius=radius, mu_d=0.08, mu_s=0.04,
+                   delta=0.3)
+    assert (res.peaks["transitions"][0], res.peaks["anomalies"][0]) == (ref.transitions, 0)
+    assert res.peaks["base_disp_max"][0] == pytest.approx(ref.base_disp_max, rel=1.5e-4)
+
+
 RAMP = 0.5 * 0.01 * np.arange(301)  # ug'' = 0.5 t: breakaway at mu_s g / 0.5 = 0.98 s
 
 
