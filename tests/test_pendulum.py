@@ -256,7 +256,9 @@ def test_engine_slides_fast_under_a_rising_law_with_delta_0_3_as_the_reference_s
     # fast enough for the law to be nearly flat at mu_d, where a force says little about the
     # speed, so the collocation's first guess of its variable u comes from the speed there.
     # Measured against the reference solver (DOP853): 3.4e-5 flat, 5.1e-5 on the pendulum;
-    # 1.5e-4 allowed (guessing u from the force alone: 0.13 and 4.8e-3 off).
+    # 1.5e-4 allowed (guessing u from the force alone: 0.13 and 4.8e-3 off; the closed-form
+    # modal factors on FM3's short steps instead of accurate_factors: 5.4 times the peak on
+    # the pendulum).
     rec = load_record(str(elcentro), duration=10.0)
     empty = np.zeros((0, 0))
     ref = reference_response(empty, empty, empty, 1000.0, rec.acc, rec.dt, "FM3", 0.08,
