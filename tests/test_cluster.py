@@ -99,15 +99,18 @@ NO_STICKSLIP = ("import sys; sys.meta_path = [f for f in sys.meta_path if 'edita
                 "getattr(f, '__module__', '') + getattr(type(f), '__module__', '')]; ")
 
 
-def _worker(address: str, package_root: Path | None = ROOT) -> subprocess.Popen:
+def _worker(address: str, package_root: Path | None = ROOT,
+            taichi_cache: Path | None = None) -> subprocess.Popen:
     """One single-threaded worker without a nanny (its pid is the process that computes);
-    package_root None: a worker without stickslip."""
+    package_root None: a worker without stickslip; taichi_cache: its own Taichi cache."""
     flags = [address, "--nthreads", "1", "--host", "127.0.0.1", "--no-nanny", "--no-dashboard"]
     command = [DASK, "worker", *flags] if package_root else [
         sys.executable, "-c", NO_STICKSLIP + f"sys.argv = ['dask-worker', *{flags!r}]; "
         "from distributed.cli.dask_worker import main; main()"]
     env = _env(package_root) if package_root else {
         k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    if taichi_cache:
+        env["TI_OFFLINE_CACHE_FILE_PATH"] = str(taichi_cache)
     return subprocess.Popen(command, env=env, cwd="/", stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
 
@@ -207,10 +210,12 @@ def test_an_unreachable_scheduler_is_refused_within_10_s(tmp_path, study_file):
 def test_a_worker_killed_mid_study_costs_only_its_chunk(tmp_path, study_file, reference,
                                                        scheduler):
     """kill -9 of a worker holding a chunk when the first chunk arrives: its chunk runs again
-    on the others and the results are those of one run."""
+    on the others and the results are those of one run. The victim starts with an empty
+    Taichi cache, so it is still compiling its first chunk when the others' first arrives (a
+    warm victim could have run out of chunks by then: CI once saw it hold none)."""
     import distributed
     _, address, _ = scheduler
-    victim = _worker(address)
+    victim = _worker(address, taichi_cache=tmp_path / "empty-taichi-cache")
     try:
         _wait_for_workers(address, 3)
         with distributed.Client(address) as client:
