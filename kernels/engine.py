@@ -23,6 +23,7 @@ simulation names its building (`building[i]`, an index into the systems' leading
 import taichi as ti
 
 from .friction import FM3, breakaway_force, sliding_force, stribeck_force
+from .loops import indices, passes
 from .modal import SLIP, STICK
 from .phases import (advance, event_g, floor_moment, floor_momentum, holding_force, locate_event,
                      phase_signal, phase_signal_value, rates)
@@ -50,15 +51,17 @@ CREEP_ROUNDOFF = 1e-13  # a rising law's slip: base speeds below this relative s
 
 
 @ti.func
-def powers(n: ti.template(), floor: ti.template(), bi: ti.i32, C, m_t: ti.f64, phase: ti.i32, x, acc, ab: ti.f64,
-           ag: ti.f64, sag: ti.f64, vb: ti.f64, F: ti.f64, dF: ti.f64):
+def powers(n: ti.template(), floor: ti.template(), bi: ti.i32, C: ti.template(), m_t: ti.f64,
+           phase: ti.i32, x, acc, ab: ti.f64, ag: ti.f64, sag: ti.f64, vb: ti.f64, F: ti.f64,
+           dF: ti.f64):
     """Input, viscous and friction power and their time derivatives (for the corrected
     trapezoid rule). Relative-motion energy: input = -ug'' (m_t ub' + (M_f r)^T u')."""
     P_d, dP_d = 0.0, 0.0
-    for i in ti.static(range(n)):
-        for j in ti.static(range(n)):
-            P_d += x[n + i] * C[i, j] * x[n + j]
-            dP_d += 2.0 * x[n + i] * C[i, j] * acc[j]
+    for ib in range(ti.static(passes(n, n))):
+        for i in ti.static(indices(ib, n, n)):
+            for j in ti.static(range(n)):
+                P_d += x[n + i] * C[i, j] * x[n + j]
+                dP_d += 2.0 * x[n + i] * C[i, j] * acc[j]
     mom = m_t * vb + floor_momentum(n, floor, bi, x)
     dmom = m_t * ab + floor_moment(n, floor, bi, acc)
     P_f, dP_f = 0.0, 0.0
@@ -83,7 +86,7 @@ def kinetic_strain(n: ti.template(), pend: ti.template(), floor: ti.template(), 
 
 
 @ti.func
-def responses(n: ti.template(), top_row, x, acc, ub: ti.f64, vb: ti.f64):
+def responses(n: ti.template(), top_row: ti.template(), x, acc, ub: ti.f64, vb: ti.f64):
     """The tracked responses and their rates: base displacement, top floor displacement
     (rel. base), top floor absolute acceleration (= -(M^-1 (K u + C u'))_N in either phase),
     and the drift of every storey."""
@@ -118,8 +121,9 @@ def segment_peak(peak: ti.f64, q0: ti.f64, dq0: ti.f64, q1: ti.f64, dq1: ti.f64,
 
 
 @ti.func
-def curvature(n: ti.template(), pend: ti.template(), top_row, acc_c, k_p: ti.f64, phase: ti.i32, c: ti.i32,
-              x, acc, ab: ti.f64, vb: ti.f64, sa: ti.f64, dF: ti.f64) -> ti.f64:
+def curvature(n: ti.template(), pend: ti.template(), top_row: ti.template(), acc_c: ti.template(),
+              k_p: ti.f64, phase: ti.i32, c: ti.i32, x, acc, ab: ti.f64, vb: ti.f64, sa: ti.f64,
+              dF: ti.f64) -> ti.f64:
     """The second time derivative of tracked response c (in the order of `responses`); the top
     floor's absolute acceleration needs the floors' jerk, the rate of `rates`' accelerations
     (the base force's rate: sa in stick, dF/dt + k_p ub' in slip)."""
@@ -178,7 +182,7 @@ def creep_speed(vb: ti.f64, F: ti.f64, k_p: ti.f64, ub: ti.f64, p: ti.f64, a0: t
 
 
 @ti.func
-def phase_factors(nm: ti.template(), fac_phases, p: ti.i32):
+def phase_factors(nm: ti.template(), fac_phases: ti.template(), p: ti.i32):
     """Phase p's factors over a segment, an FM3 slip segment and half of one."""
     full = ti.Matrix.zero(ti.f64, nm, 8)
     slip = ti.Matrix.zero(ti.f64, nm, 8)
@@ -280,6 +284,10 @@ def simulate_kernel(
                 while h - done > TIME_EPS and events <= MAX_EVENTS_PER_SEGMENT:
                     tau = h - done
                     a0 = a_k + sa * (j * h + done)
+                    # the phase's constants reach the functions by reference (ti.template: an
+                    # inlined copy per call made wide buildings compile for minutes); the
+                    # segment's own calls take this copy instead, which runs faster
+                    lam_h, V_h, beta_h, betag_h, cv_h, acc_h = lam_c, V_c, beta_c, betag_c, cv_c, acc_c
                     fm3_slip = stribeck == 1 and phase == SLIP
                     fac, fac_mid = fac_h, fac_s2
                     if fm3_slip:
@@ -292,12 +300,12 @@ def simulate_kernel(
                         else:
                             tau = lead
                     if fm3_slip and tau != h_s:
-                        fac = accurate_factors(nm, lam_c, tau)
-                        fac_mid = accurate_factors(nm, lam_c, 0.5 * tau)
+                        fac = accurate_factors(nm, lam_h, tau)
+                        fac_mid = accurate_factors(nm, lam_h, 0.5 * tau)
                     elif not fm3_slip and done > 0.0:
-                        fac = modal_factors(nm, lam_c, tau)
+                        fac = modal_factors(nm, lam_h, tau)
                     if not cached:
-                        acc0, ab0 = rates(n, pend, acc_c, floor, bi, m_t, k_p, phase, x, ub, a0, F)
+                        acc0, ab0 = rates(n, pend, acc_h, floor, bi, m_t, k_p, phase, x, ub, a0, F)
                         q0, dq0 = responses(n, top_row, x, acc0, ub, vb)
                     s1, s2 = 0.0, 0.0  # friction ramp over the segment (FM3 slip)
                     event = False
@@ -315,14 +323,14 @@ def simulate_kernel(
                         p0 = floor_momentum(n, floor, bi, x)
                         if rising:
                             creep = creep_speed(vb, F, k_p, ub, p0, a0, tau, m_t)
-                        s1, s2, slid = stribeck_ramp(nm, pend, cv_c, beta_c, betag_c, fac_mid, fac, y,
+                        s1, s2, slid = stribeck_ramp(nm, pend, cv_h, beta_h, betag_h, fac_mid, fac, y,
                                                      p0, vb, F, a0, sa, tau, m_t, d, F_d, F_s, vs, dl,
                                                      F_N, 0, dF)
-                    y1, x1, ub1, vb1 = advance(n, nm, pend, V_c, beta_c, betag_c, floor, bi, m_t, phase, fac,
+                    y1, x1, ub1, vb1 = advance(n, nm, pend, V_h, beta_h, betag_h, floor, bi, m_t, phase, fac,
                                                y, x, ub, vb, F, s1, s2, a0, sa, tau)
                     a1 = a0 + sa * tau
                     F_end = F + (s1 + s2 * tau) * tau
-                    acc1, ab1 = rates(n, pend, acc_c, floor, bi, m_t, k_p, phase, x1, ub1, a1, F_end)
+                    acc1, ab1 = rates(n, pend, acc_h, floor, bi, m_t, k_p, phase, x1, ub1, a1, F_end)
                     # does the phase end in this segment? At its end, or inside it: the cubic
                     # Hermite interpolant of the phase signal flags an interior extremum that
                     # comes near the threshold, and the true state there decides

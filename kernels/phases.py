@@ -14,6 +14,7 @@ in stick g = d F_req - F_s (breakaway in direction d), in slip g = -d ub' (the b
 """
 import taichi as ti
 
+from .loops import indices, passes
 from .modal import SLIP, STICK
 from .propagate import (SHIFT_MAX, accurate_factors, factors_near, ground_forcing, modal_advance,
                         modal_factors, physical)
@@ -23,8 +24,8 @@ TIME_TOL = 1e-11  # s: events are bracketed to this width (the paper asks for 1e
 
 
 @ti.func
-def holding_force(n: ti.template(), pend: ti.template(), floor: ti.template(), bi: ti.i32, x, m_b: ti.f64,
-                  k_p: ti.f64, ub: ti.f64, ag: ti.f64) -> ti.f64:
+def holding_force(n: ti.template(), pend: ti.template(), floor: ti.template(), bi: ti.i32, x,
+                  m_b: ti.f64, k_p: ti.f64, ub: ti.f64, ag: ti.f64) -> ti.f64:
     F = -m_b * ag
     for i in ti.static(range(n)):
         F += floor[bi, 1, i] * x[i] + floor[bi, 2, i] * x[n + i]
@@ -52,9 +53,10 @@ def floor_moment(n: ti.template(), floor: ti.template(), bi: ti.i32, v):
 
 
 @ti.func
-def advance(n: ti.template(), nm: ti.template(), pend: ti.template(), V_c, beta_c, betag_c,
-            floor: ti.template(), bi: ti.i32, m_t: ti.f64, phase: ti.i32, fac, y0, x0, ub0: ti.f64, vb0: ti.f64,
-            F0: ti.f64, s1: ti.f64, s2: ti.f64, a0: ti.f64, sa: ti.f64, tau: ti.f64):
+def advance(n: ti.template(), nm: ti.template(), pend: ti.template(), V_c: ti.template(),
+            beta_c: ti.template(), betag_c: ti.template(), floor: ti.template(), bi: ti.i32,
+            m_t: ti.f64, phase: ti.i32, fac, y0, x0, ub0: ti.f64, vb0: ti.f64, F0: ti.f64,
+            s1: ti.f64, s2: ti.f64, a0: ti.f64, sa: ti.f64, tau: ti.f64):
     """State after tau in `phase` with ground acceleration a0 + sa t and, in slip, friction
     F0 + s1 t + s2 t^2. Stick is driven by ug''; a flat slider's slip only by F, a
     pendulum's by F and ug'' (kernels/modal.py)."""
@@ -86,8 +88,9 @@ def advance(n: ti.template(), nm: ti.template(), pend: ti.template(), V_c, beta_
 
 
 @ti.func
-def rates(n: ti.template(), pend: ti.template(), acc_c, floor: ti.template(), bi: ti.i32, m_t: ti.f64,
-          k_p: ti.f64, phase: ti.i32, x, ub: ti.f64, ag: ti.f64, F: ti.f64):
+def rates(n: ti.template(), pend: ti.template(), acc_c: ti.template(), floor: ti.template(),
+          bi: ti.i32, m_t: ti.f64, k_p: ti.f64, phase: ti.i32, x, ub: ti.f64, ag: ti.f64,
+          F: ti.f64):
     """Floor accelerations u'' (rel. base) and the base acceleration ub''. In slip the
     floors feel the base force F + k_p ub (kernels/modal.py)."""
     u_in = ag
@@ -96,10 +99,11 @@ def rates(n: ti.template(), pend: ti.template(), acc_c, floor: ti.template(), bi
         if ti.static(pend):
             u_in += k_p * ub
     acc = ti.Vector.zero(ti.f64, n)
-    for i in ti.static(range(n)):
-        acc[i] = acc_c[i, 2 * n] * u_in
-        for j in ti.static(range(2 * n)):
-            acc[i] += acc_c[i, j] * x[j]
+    for ib in range(ti.static(passes(n, n))):
+        for i in ti.static(indices(ib, n, n)):
+            acc[i] = acc_c[i, 2 * n] * u_in
+            for j in ti.static(range(2 * n)):
+                acc[i] += acc_c[i, j] * x[j]
     ab = 0.0
     if phase == SLIP:
         ab = -(floor_moment(n, floor, bi, acc) + u_in) / m_t - ag
@@ -107,8 +111,9 @@ def rates(n: ti.template(), pend: ti.template(), acc_c, floor: ti.template(), bi
 
 
 @ti.func
-def phase_signal_value(n: ti.template(), pend: ti.template(), floor: ti.template(), bi: ti.i32, m_b: ti.f64,
-                       k_p: ti.f64, phase: ti.i32, x, ub: ti.f64, vb: ti.f64, ag: ti.f64) -> ti.f64:
+def phase_signal_value(n: ti.template(), pend: ti.template(), floor: ti.template(), bi: ti.i32,
+                       m_b: ti.f64, k_p: ti.f64, phase: ti.i32, x, ub: ti.f64, vb: ti.f64,
+                       ag: ti.f64) -> ti.f64:
     """What ends the phase: in stick the holding force F_req (breakaway at |F_req| = F_s),
     in slip the base speed (halt at 0)."""
     q = vb
@@ -160,10 +165,11 @@ def hermite_root(g0: ti.f64, dg0: ti.f64, g1: ti.f64, dg1: ti.f64, tau: ti.f64) 
 
 
 @ti.func
-def halt_ramp(n: ti.template(), nm: ti.template(), pend: ti.template(), lam_c, beta_c, betag_c, cv_c,
-              floor: ti.template(), bi: ti.i32, m_t: ti.f64, phase: ti.i32, stribeck: ti.i32, fac, y0, x0,
-              vb0: ti.f64, F0: ti.f64, a0: ti.f64, sa: ti.f64, t: ti.f64, d: ti.f64, F_d: ti.f64,
-              F_s: ti.f64, vs: ti.f64, dl: ti.f64, F_N: ti.f64):
+def halt_ramp(n: ti.template(), nm: ti.template(), pend: ti.template(), lam_c: ti.template(),
+              beta_c: ti.template(), betag_c: ti.template(), cv_c: ti.template(),
+              floor: ti.template(), bi: ti.i32, m_t: ti.f64, phase: ti.i32, stribeck: ti.i32, fac,
+              y0, x0, vb0: ti.f64, F0: ti.f64, a0: ti.f64, sa: ti.f64, t: ti.f64, d: ti.f64,
+              F_d: ti.f64, F_s: ti.f64, vs: ti.f64, dl: ti.f64, F_N: ti.f64):
     """Friction ramp (s1, s2) of a slip that halts after t: constant under FM1/FM2; under FM3
     collocated with F(t) = d F_s (kernels/stribeck.py)."""
     s1, s2 = 0.0, 0.0
@@ -176,12 +182,13 @@ def halt_ramp(n: ti.template(), nm: ti.template(), pend: ti.template(), lam_c, b
 
 
 @ti.func
-def locate_event(n: ti.template(), nm: ti.template(), pend: ti.template(), lam_c, V_c, beta_c,
-                 betag_c, cv_c, acc_c, floor: ti.template(), bi: ti.i32, m_b: ti.f64, m_t: ti.f64, k_p: ti.f64,
-                 phase: ti.i32, stribeck: ti.i32, y0, x0, ub0: ti.f64,
-                 vb0: ti.f64, F0: ti.f64, a0: ti.f64, sa: ti.f64, d: ti.f64, F_d: ti.f64,
-                 F_s: ti.f64, vs: ti.f64, dl: ti.f64, F_N: ti.f64, hi: ti.f64,
-                 x1, ub1: ti.f64, vb1: ti.f64, F1: ti.f64):
+def locate_event(n: ti.template(), nm: ti.template(), pend: ti.template(), lam_c: ti.template(),
+                 V_c: ti.template(), beta_c: ti.template(), betag_c: ti.template(),
+                 cv_c: ti.template(), acc_c: ti.template(), floor: ti.template(), bi: ti.i32,
+                 m_b: ti.f64, m_t: ti.f64, k_p: ti.f64, phase: ti.i32, stribeck: ti.i32, y0, x0,
+                 ub0: ti.f64, vb0: ti.f64, F0: ti.f64, a0: ti.f64, sa: ti.f64, d: ti.f64,
+                 F_d: ti.f64, F_s: ti.f64, vs: ti.f64, dl: ti.f64, F_N: ti.f64, hi: ti.f64, x1,
+                 ub1: ti.f64, vb1: ti.f64, F1: ti.f64):
     """The event time in (0, hi], given g(hi) >= 0 at the trial end state (x1, ub1, vb1, F1),
     and the state there (y, x, ub, vb) with the friction ramp (s1, s2) that led to it:
     Newton steps from a cubic Hermite guess, safeguarded by the bracket (Numerical Recipes'

@@ -10,6 +10,7 @@ the law's variable at the two points instead of the forces (`rising_collocation`
 import taichi as ti
 
 from .friction import stribeck_force
+from .loops import indices, passes
 from .propagate import cmul, ground_forcing, modal_advance, real_dot
 
 NEWTON_ITERATIONS = 12
@@ -22,8 +23,9 @@ def ramp(F0: ti.f64, F_mid: ti.f64, F_end: ti.f64, tau: ti.f64):
 
 
 @ti.func
-def speed_affine(nm: ti.template(), pend: ti.template(), fac, cv_c, beta_c, betag_c, y0, p0: ti.f64,
-                 vb0: ti.f64, F0: ti.f64, a0: ti.f64, sa: ti.f64, t: ti.f64, m_t: ti.f64):
+def speed_affine(nm: ti.template(), pend: ti.template(), fac, cv_c: ti.template(),
+                 beta_c: ti.template(), betag_c: ti.template(), y0, p0: ti.f64, vb0: ti.f64,
+                 F0: ti.f64, a0: ti.f64, sa: ti.f64, t: ti.f64, m_t: ti.f64):
     """The base speed after t of slip as A + B1 s1 + B2 s2: on a flat slider from the
     momentum balance (kernels/phases.py), p0 = (M_f r)^T u' at the start; on a pendulum
     read off the modal state (cv: the base speed's row of V)."""
@@ -32,11 +34,12 @@ def speed_affine(nm: ti.template(), pend: ti.template(), fac, cv_c, beta_c, beta
         y_const += ground_forcing(nm, fac, betag_c, a0, sa)
     p = real_dot(nm, cv_c, y_const)
     p1, p2 = 0.0, 0.0  # d(2 Re(cv . y)) / ds1, / ds2
-    for k in ti.static(range(nm)):
-        b2 = cmul(beta_c[k, 0], beta_c[k, 1], fac[k, 4], fac[k, 5])
-        b3 = cmul(beta_c[k, 0], beta_c[k, 1], fac[k, 6], fac[k, 7])
-        p1 += 2.0 * (cv_c[k, 0] * b2[0] - cv_c[k, 1] * b2[1])
-        p2 += 4.0 * (cv_c[k, 0] * b3[0] - cv_c[k, 1] * b3[1])
+    for kb in range(ti.static(passes(nm, nm))):
+        for k in ti.static(indices(kb, nm, nm)):
+            b2 = cmul(beta_c[k, 0], beta_c[k, 1], fac[k, 4], fac[k, 5])
+            b3 = cmul(beta_c[k, 0], beta_c[k, 1], fac[k, 6], fac[k, 7])
+            p1 += 2.0 * (cv_c[k, 0] * b2[0] - cv_c[k, 1] * b2[1])
+            p2 += 4.0 * (cv_c[k, 0] * b3[0] - cv_c[k, 1] * b3[1])
     A, B1, B2 = p, p1, p2
     if ti.static(not pend):
         A = vb0 - (p - p0 + F0 * t) / m_t - (a0 * t + 0.5 * sa * t * t)
@@ -130,10 +133,11 @@ def first_guess(d: ti.f64, F: ti.f64, v: ti.f64, F_d: ti.f64, F_s: ti.f64, vs: t
 
 
 @ti.func
-def stribeck_ramp(nm: ti.template(), pend: ti.template(), cv_c, beta_c, betag_c, fac_mid, fac_end,
-                  y0, p0: ti.f64, vb0: ti.f64, F0: ti.f64, a0: ti.f64, sa: ti.f64, tau: ti.f64, m_t: ti.f64, d: ti.f64,
-                  F_d: ti.f64, F_s: ti.f64, vs: ti.f64, dl: ti.f64, F_N: ti.f64, halting: ti.i32,
-                  dF_guess: ti.f64):
+def stribeck_ramp(nm: ti.template(), pend: ti.template(), cv_c: ti.template(),
+                  beta_c: ti.template(), betag_c: ti.template(), fac_mid, fac_end, y0, p0: ti.f64,
+                  vb0: ti.f64, F0: ti.f64, a0: ti.f64, sa: ti.f64, tau: ti.f64, m_t: ti.f64,
+                  d: ti.f64, F_d: ti.f64, F_s: ti.f64, vs: ti.f64, dl: ti.f64, F_N: ti.f64,
+                  halting: ti.i32, dF_guess: ti.f64):
     """(s1, s2, slid): the collocated friction ramp over a slip segment of length tau, from
     a first guess of slope dF_guess. slid is False when the base would halt inside the
     segment (an event for the caller). With halting = 1 the segment ends at the halt:

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from scipy import integrate, optimize
 
-from analysis.buildings import G, paper_4story, paper_sdof, rigid_block
+from analysis.buildings import G, family_member, paper_4story, paper_sdof, rigid_block
 from analysis.motions.records import load_record
 from analysis.reference import reference_response
 from kernels.batch import Batch, PackedRecords, run_batch
@@ -205,13 +205,15 @@ MODELS = [(FM1, 0.05, 0.05, 1.0), (FM2, 0.05, 0.10, 1.0), (FM3, 0.05, 0.10, 1.0)
           (FM3, 0.08, 0.04, 1.0)]  # the last: velocity strengthening
 
 
-@pytest.mark.parametrize("building", [rigid_block(1000.0), paper_sdof(0.5), paper_4story()],
-                         ids=["N=0", "N=1", "N=4"])
+@pytest.mark.parametrize("building", [rigid_block(1000.0), paper_sdof(0.5), paper_4story(),
+                                      family_member(paper_4story(), storeys=8)],
+                         ids=["N=0", "N=1", "N=4", "N=8"])
 @pytest.mark.parametrize("radius", [math.inf, 2.0], ids=["flat", "pendulum"])
 def test_engine_agrees_with_the_reference_solver_on_both_isolators(elcentro10, building, radius):
     # El Centro x 1.5, first 10 s, 4 segments per step. Measured at most 1.0e-5 over the
     # peaks (4 storeys, pendulum, FM3), 3.7e-6 on the flat slider; 3e-5 allowed (the issue
-    # asks 1e-4). Transitions equal.
+    # asks 1e-4). Transitions equal. Eight storeys run the kernel's loops at run time
+    # (kernels/loops.py): 1.05e-6 flat, 5.8e-7 on the pendulum.
     rec = elcentro10
     acc = rec.acc * 1.5
     c = np.array(MODELS)
