@@ -318,8 +318,8 @@ def simulate_kernel(
                         while (stiffness(d, vb, ab0, tau, F_d, F_s, vs, dl) > STIFFNESS_TAU * m_b
                                and tau > shortest):
                             tau *= 0.5
-                            fac = accurate_factors(nm, lam_c, tau)
-                            fac_mid = accurate_factors(nm, lam_c, 0.5 * tau)
+                            fac = accurate_factors(nm, lam_h, tau)
+                            fac_mid = accurate_factors(nm, lam_h, 0.5 * tau)
                         p0 = floor_momentum(n, floor, bi, x)
                         if rising:
                             creep = creep_speed(vb, F, k_p, ub, p0, a0, tau, m_t)
