@@ -58,11 +58,12 @@ FRICTION_BOUNDS = {"mu_d": Bound(0.0), "mu_ratio": Bound(1.0, inclusive=True),
                    "v_s": Bound(0.0), "delta": Bound(0.0)}
 RATIO_BOUNDS = {"FM2": FRICTION_BOUNDS["mu_ratio"], "FM3": Bound(0.0)}
 # Friction rising with speed (FM3, mu_s < mu_d) with delta below this: after a slow breakaway
-# the base creeps far below round-off speed; the engine runs such laws without anomalies, but
-# below 0.3 its peaks on El Centro move by 1e-3 to 1e-2 between 1 and 16 segments per step
-# (README, Engine). Refused rather than run to a suspect answer; 0.3 is the smallest delta
-# tested against the reference solver (9.5e-6) and an independent stiff solver (1.5e-11).
-RISING_LAW_MIN_DELTA = 0.3
+# the base creeps far below round-off speed, and the engine's base displacement is not within
+# 1e-4 on light buildings. Against the reference solver, 30 s of El Centro, mu_s 0.03, mu_d
+# 0.05, v_s 0.1 m/s, default segments: a rigid block 3.0e-3 off at delta 0.3, 2.4e-4 at 0.35,
+# 6.3e-4 at 0.4, 7.9e-5 at 0.5; a 2 s one-storey building 2.2e-4 at 0.35 (README, Engine).
+# Refused rather than run to a suspect answer; from 0.5 every case measured is within 1e-4.
+RISING_LAW_MIN_DELTA = 0.5
 # The friction parameters each model reads; the others are carried along but not checked.
 MODEL_PARAMETERS = {"fixed": (), "FM1": ("mu_d",), "FM2": ("mu_d", "mu_ratio"),
                     "FM3": ("mu_d", "mu_ratio", "v_s", "delta")}
@@ -146,8 +147,8 @@ class SimulationParams:
 def rising_law_refusal(delta: str) -> str:
     """delta: what is refused, e.g. 'delta = 0.3'."""
     return (f"{delta} with mu_s < mu_d (friction rising with speed) must be >= "
-            f"{RISING_LAW_MIN_DELTA:g}: below it the engine cannot follow the base's creep after a "
-            "slow breakaway; use a larger delta, or mu_s >= mu_d")
+            f"{RISING_LAW_MIN_DELTA:g}: below it the engine's base displacement is not within 1e-4 "
+            "(the base's creep after a slow breakaway); use a larger delta, or mu_s >= mu_d")
 
 
 def _record_and_channel(record: str, channel, where: Where) -> dict:
