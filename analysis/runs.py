@@ -58,12 +58,12 @@ FRICTION_BOUNDS = {"mu_d": Bound(0.0), "mu_ratio": Bound(1.0, inclusive=True),
                    "v_s": Bound(0.0), "delta": Bound(0.0)}
 RATIO_BOUNDS = {"FM2": FRICTION_BOUNDS["mu_ratio"], "FM3": Bound(0.0)}
 # Friction rising with speed (FM3, mu_s < mu_d) with delta below this: after a slow breakaway
-# the base creeps far below round-off speed, and the engine's base displacement is not within
-# 1e-4 on light buildings. Against the reference solver, 30 s of El Centro, mu_s 0.03, mu_d
-# 0.05, v_s 0.1 m/s, default segments: a rigid block 3.0e-3 off at delta 0.3, 2.4e-4 at 0.35,
-# 6.3e-4 at 0.4, 7.9e-5 at 0.5; a 2 s one-storey building 2.2e-4 at 0.35 (README, Engine).
-# Refused rather than run to a suspect answer; from 0.5 every case measured is within 1e-4.
-RISING_LAW_MIN_DELTA = 0.5
+# the base creeps far below round-off speed; below 0.3 the engine's light buildings still chatter
+# at delta 0.1 (anomalies) and the reference solver cannot run them to check (more than 1000
+# events). Refused rather than run to a suspect answer. From 0.3, against the reference solver
+# on all of El Centro, a rigid block, one-storey buildings of 0.5 and 2 s and the four-storey
+# building are within 1.3e-6 (README, Engine); the ramp creep within 1.9e-10 of Radau.
+RISING_LAW_MIN_DELTA = 0.3
 # The friction parameters each model reads; the others are carried along but not checked.
 MODEL_PARAMETERS = {"fixed": (), "FM1": ("mu_d",), "FM2": ("mu_d", "mu_ratio"),
                     "FM3": ("mu_d", "mu_ratio", "v_s", "delta")}
@@ -147,8 +147,8 @@ class SimulationParams:
 def rising_law_refusal(delta: str) -> str:
     """delta: what is refused, e.g. 'delta = 0.3'."""
     return (f"{delta} with mu_s < mu_d (friction rising with speed) must be >= "
-            f"{RISING_LAW_MIN_DELTA:g}: below it the engine's base displacement is not within 1e-4 "
-            "(the base's creep after a slow breakaway); use a larger delta, or mu_s >= mu_d")
+            f"{RISING_LAW_MIN_DELTA:g}: below it the engine cannot follow the base's creep after a "
+            "slow breakaway; use a larger delta, or mu_s >= mu_d")
 
 
 def _record_and_channel(record: str, channel, where: Where) -> dict:

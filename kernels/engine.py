@@ -41,6 +41,12 @@ MIN_FRACTION = 1.0 / 64.0  # FM3: the shortest slip segment, as a fraction of a 
 # a rising law with delta < 1 starts each slip with friction rising as t^(2 delta): the
 # quadratic ramp needs far shorter segments there (El Centro, delta = 0.3: 1.8e-4 off at 1/64)
 RISING_MIN_FRACTION = 1.0 / 4096.0
+# and as the base speeds up from there (or slows to a halt) friction follows |v|^delta, which a
+# quadratic in time follows only while the speed changes little over the segment: a rising
+# law's slip segments (delta < 1) are halved until |ub''| tau <= RISING_SPEED_CHANGE |ub'|.
+# Without it a reversal on a rigid block (El Centro, delta 0.3) left the base speed 3e-4 m/s
+# off and its peak 3.0e-3 off the reference solver; with it 8.7e-7 (1.8e-8 at 0.5)
+RISING_SPEED_CHANGE = 0.2
 REST_SPEED = 1e-9  # FM3: speeds below this fraction of v_s count as rest in `stiffness`
 # an extremum of the cubic Hermite interpolant over a segment of 0.02 s is within 1.3e-3 of
 # the true one (the old engine's peaks at that segment measured against the reference solver)
@@ -226,8 +232,9 @@ def simulate_kernel(
         h = dt / substeps
         h_s = h / rec_split[r]  # FM3's slip segments: its collocation needs them shorter
         rising = stribeck == 1 and F_s < F_d  # Constantinou's law: friction rising with speed
+        fractional = rising and dl < 1.0  # friction rises as a fractional power of the speed
         shortest = MIN_FRACTION * h_s
-        if rising and dl < 1.0:
+        if fractional:
             shortest = RISING_MIN_FRACTION * h_s
         off = rec_off[r]
         top_row = ti.Vector.zero(ti.f64, 2 * n)
@@ -315,7 +322,8 @@ def simulate_kernel(
                         # at low speed the Stribeck law is stiff: friction falls as the base
                         # speeds up, at a rate |dF/dv| / m_b (the base mass takes a base force
                         # first); segments are halved until that rate times tau is small
-                        while (stiffness(d, vb, ab0, tau, F_d, F_s, vs, dl) > STIFFNESS_TAU * m_b
+                        while ((stiffness(d, vb, ab0, tau, F_d, F_s, vs, dl) > STIFFNESS_TAU * m_b
+                                or (fractional and ti.abs(ab0) * tau > RISING_SPEED_CHANGE * ti.abs(vb)))
                                and tau > shortest):
                             tau *= 0.5
                             fac = accurate_factors(nm, lam_h, tau)

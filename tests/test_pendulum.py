@@ -271,15 +271,14 @@ def test_engine_slides_fast_under_a_rising_law_with_delta_0_3_as_the_reference_s
     assert res.peaks["base_disp_max"][0] == pytest.approx(ref.base_disp_max, rel=1.5e-4)
 
 
-@pytest.mark.parametrize("delta", [
-    0.5, pytest.param(0.3, marks=pytest.mark.xfail(strict=True, reason="below the smallest delta "
-                                                   "run (runs.RISING_LAW_MIN_DELTA)"))])
-def test_rising_law_at_the_smallest_delta_run_is_within_1e_4_on_a_rigid_block(elcentro, delta):
-    # Why `run` and `study` refuse a rising law below delta 0.5: a rigid block (the lightest
-    # building) under 30 s of El Centro, friction rising from 0.03 to 0.05, v_s 0.1 m/s, at the
-    # default segments against the reference solver. Measured 7.9e-5 at delta 0.5 (2e-4
-    # allowed) and 3.0e-3 at delta 0.3 (also 6.3e-4 at 0.4 and 2.4e-4 at 0.35, without anomalies:
-    # a wrong number that runs; the one- and four-storey buildings were within 3e-5 there).
+@pytest.mark.parametrize("delta", [0.3, 0.4, 0.5])
+def test_rising_law_on_a_rigid_block_follows_the_reference_solver_through_its_reversals(elcentro,
+                                                                                        delta):
+    # A rigid block (the lightest building) under all of El Centro, friction rising from 0.03
+    # to 0.05 with v_s 0.1 m/s, at the default segments. After a reversal friction follows
+    # |v|^delta, which the quadratic ramp follows only on segments over which the speed changes
+    # little (RISING_SPEED_CHANGE). Measured against the reference solver: 8.7e-7, 4.3e-7 and
+    # 1.8e-8; 5e-6 allowed. Without that rule: 3.0e-3, 6.3e-4 and 7.9e-5, without anomalies.
     rec = load_record(str(elcentro), duration=30.0)
     empty = np.zeros((0, 0))
     ref = reference_response(empty, empty, empty, 1000.0, rec.acc, rec.dt, "FM3", 0.05,
@@ -287,7 +286,7 @@ def test_rising_law_at_the_smallest_delta_run_is_within_1e_4_on_a_rigid_block(el
     res = simulate(rigid_block(1000.0), rec.acc, rec.dt, FM3, mu_d=0.05, mu_s=0.03, v_s=0.1,
                    delta=delta)
     assert res.peaks["anomalies"][0] == 0
-    assert res.peaks["base_disp_max"][0] == pytest.approx(ref.base_disp_max, rel=2e-4)
+    assert res.peaks["base_disp_max"][0] == pytest.approx(ref.base_disp_max, rel=5e-6)
 
 
 RAMP = 0.5 * 0.01 * np.arange(301)  # ug'' = 0.5 t: breakaway at mu_s g / 0.5 = 0.98 s
