@@ -321,7 +321,8 @@ def simulate_kernel(
                     if fm3_slip:
                         # at low speed the Stribeck law is stiff: friction falls as the base
                         # speeds up, at a rate |dF/dv| / m_b (the base mass takes a base force
-                        # first); segments are halved until that rate times tau is small
+                        # first); segments are halved until that rate times tau is small, and
+                        # under a rising law with delta < 1 until the speed changes little
                         while ((stiffness(d, vb, ab0, tau, F_d, F_s, vs, dl) > STIFFNESS_TAU * m_b
                                 or (fractional and ti.abs(ab0) * tau > RISING_SPEED_CHANGE * ti.abs(vb)))
                                and tau > shortest):
