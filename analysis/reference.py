@@ -17,7 +17,8 @@ The state is always ``y = [u_1..u_N, u_b, v_1..v_N, v_b]`` (relative to base / g
 stick and slip segments share one layout and N = 0 (a rigid block) needs no special case.
 Each record interval (where the piecewise-linear ground acceleration is smooth) and each
 phase is integrated separately with DOP853 (8th order, the most accurate explicit method in
-scipy at rtol ~ 1e-10; the systems are not stiff). Events are located by ``solve_ivp`` with
+scipy at rtol ~ 1e-10; the systems are not stiff), except the slip of a rising law with
+delta < 1, which is stiff near rest: Radau there (see _Friction.creeps). Events are located by ``solve_ivp`` with
 ``brentq`` on the step's dense output to ``4 eps`` (relative), far inside the 1e-10 s the
 paper asks for; what remains is the global error of the computed state, which moves event
 times by ~1e-11 s at rtol = 1e-10 (checked against rtol = 1e-12 in tests/test_reference.py).
@@ -42,6 +43,7 @@ _PEAK_MARGIN = 0.02
 _MAX_EVENTS_PER_INTERVAL = 1000   # beyond this the phase logic is chattering: stop loudly
 _GRAZE_SPACING = 2e-4   # s: dense-output samples that look for crossings between solver steps
 _GRAZE_SPEED = 1e-12    # m/s: a base speed this far past zero is a touch, not round-off
+_CREEP_SPEED = 1e-10    # m/s: under a creeping law (below) a slower base is held
 
 
 @dataclass(frozen=True)
@@ -104,6 +106,38 @@ class _Friction:
             decay = math.exp(-abs(v_b / self.v_s) ** self.delta)
             return s * (self.F_d + (self.F_s - self.F_d) * decay)
         return s * self.F_d
+
+    @property
+    def creeps(self) -> bool:
+        """Constantinou's law with delta < 1: its slope is infinite at rest. After a slow
+        breakaway the base creeps at the speed where the law meets the holding force, far
+        below round-off speed at first (1e-70 m/s and less at delta 0.1), where no integrator
+        can follow it: the explicit steps chattered there (more than 1000 events in a record
+        interval). Such a creep is held instead: stick holds up to the law at _CREEP_SPEED,
+        and a slip starts there and ends when the base slows to half of it. Over 30 s of
+        record this neglects under 30 s x 1e-10 m/s = 3e-9 m of base displacement, and the
+        law's slope at _CREEP_SPEED stays finite, so the slip is a smooth stiff ODE (Radau)."""
+        return self.model == "FM3" and self.F_s < self.F_d and self.delta < 1.0
+
+    @property
+    def holding(self) -> float:
+        """The largest friction force that holds the base at rest (stick)."""
+        return abs(self.sliding(_CREEP_SPEED, 1)) if self.creeps else self.F_s
+
+    @property
+    def start_speed(self) -> float:
+        """s v_b where a slip from rest starts (s: its direction)."""
+        return _CREEP_SPEED if self.creeps else 0.0
+
+    @property
+    def stop_speed(self) -> float:
+        """s v_b where a slip ends. A creep starts at _CREEP_SPEED and ends at half of it:
+        where the base slows so far, friction exceeds the holding force, so it sticks. (Ended
+        at _CREEP_SPEED itself, a creep that stays there dips below it by round-off, halts
+        and slides on at once, forever.)"""
+        if self.creeps:
+            return 0.5 * _CREEP_SPEED
+        return -_GRAZE_SPEED if self.F_s < self.F_d else 0.0
 
 
 @dataclass(frozen=True)
@@ -191,20 +225,39 @@ def _slip_rhs(structure: _System, ground, s: int):
     return rhs
 
 
+def _slip_jac(structure: _System, s: int):
+    """The Jacobian of _slip_rhs: Radau's Newton iteration needs it exact where the law
+    is steep."""
+    n, fr = structure.n, structure.friction
+    J = np.zeros((2 * n + 2, 2 * n + 2))
+    J[:n + 1, n + 1:] = np.eye(n + 1)
+    J[n + 1:, :n + 1] = -structure.Minv_s @ structure.K_s
+    J[n + 1:, n + 1:] = -structure.Minv_s @ structure.C_s
+    friction_column = structure.Minv_s @ structure.r_s
+
+    def jac(t, y):
+        z = max(s * y[-1], _CREEP_SPEED) / fr.v_s
+        slope = (fr.F_d - fr.F_s) * fr.delta * z ** (fr.delta - 1) * math.exp(-z ** fr.delta) / fr.v_s
+        out = J.copy()
+        out[n + 1:, -1] -= friction_column * slope
+        return out
+    return jac
+
+
 def _breakaway_event(structure: _System, ground):
     def event(t, y):
-        return abs(_holding_force(structure, y, ground(t))) - structure.friction.F_s
+        return abs(_holding_force(structure, y, ground(t))) - structure.friction.holding
     event.terminal, event.direction = True, 1.0
     return event
 
 
-def _stop_event(s: int, t_start: float, touch: float = 0.0):
-    # v_b returns to zero against the sliding direction. A slip from rest starts at v_b = 0:
-    # that zero is where the base leaves rest, not a stop, and brentq would return it at once
-    # (the bracket's left end), so it reads as positive and the crossing inside the step is found.
-    # touch: a speed past zero that is still round-off, not a halt (a rising law, below)
+def _stop_event(s: int, t_start: float, rest: float):
+    # s v_b falls to the stop speed (zero, or as _Friction.stop_speed says). A slip from rest
+    # may start there: that is where the base leaves rest, not a stop, and brentq would return
+    # it at once (the bracket's left end), so it reads as positive and the crossing inside the
+    # step is found.
     def event(t, y):
-        return 1.0 if t == t_start else s * y[-1] + touch
+        return 1.0 if t == t_start else s * y[-1] - rest
     event.terminal, event.direction = True, -1.0
     return event
 
@@ -218,7 +271,12 @@ def _ground_piece(acc: np.ndarray, dt: float, k: int):
 def _decide_at_rest(structure: _System, y: np.ndarray, ug: float) -> int:
     """Direction after v_b = 0: 0 to stick (|F_req| <= F_s), else sgn(F_req) (eq. 9)."""
     F = _holding_force(structure, y, ug)
-    return 0 if abs(F) <= structure.friction.F_s else (1 if F > 0 else -1)
+    return 0 if abs(F) <= structure.friction.holding else (1 if F > 0 else -1)
+
+
+def _leave_rest(structure: _System, y: np.ndarray, s: int) -> None:
+    """A slip in direction s starts from rest: at the rest speed (in place)."""
+    y[-1] = s * structure.friction.start_speed
 
 
 def _integrate(structure: _System, acc: np.ndarray, dt: float, rtol: float):
@@ -230,9 +288,8 @@ def _integrate(structure: _System, acc: np.ndarray, dt: float, rtol: float):
     y = np.zeros(2 * n + 2)
     s, t = 0, 0.0                      # start at rest, in stick
     segments, events = [], []
-    F_s = structure.friction.F_s
-    slides = math.isfinite(F_s)
-    rising = F_s < structure.friction.F_d
+    friction = structure.friction
+    slides = math.isfinite(friction.F_s)
     for k in range(len(acc) - 1):
         ground, t_end = _ground_piece(acc, dt, k), (k + 1) * dt
         count = 0
@@ -241,8 +298,9 @@ def _integrate(structure: _System, acc: np.ndarray, dt: float, rtol: float):
             if count > _MAX_EVENTS_PER_INTERVAL:
                 raise RuntimeError(f"more than {_MAX_EVENTS_PER_INTERVAL} phase events in the "
                                    f"record interval starting at t = {k * dt:.12g} s")
-            if s == 0 and slides and abs(_holding_force(structure, y, ground(t))) > F_s:
+            if s == 0 and slides and abs(_holding_force(structure, y, ground(t))) > friction.holding:
                 s = _decide_at_rest(structure, y, ground(t))   # already beyond breakaway: slide now
+                _leave_rest(structure, y, s)
                 events.append((t, "slip"))
                 continue
             if s == 0:
@@ -250,14 +308,19 @@ def _integrate(structure: _System, acc: np.ndarray, dt: float, rtol: float):
                 events_fn = [_breakaway_event(structure, ground)] if slides else None
             else:
                 # Under a rising law (Constantinou's, F_s < F_d) a slip from rest creeps, its
-                # speed held where the law meets the holding force; with delta < 1 the law is
-                # infinitely steep there and the explicit steps dip the speed below zero by
-                # round-off: each dip read as a halt would stop the base, which breaks away
-                # again at once, forever. A dip of under _GRAZE_SPEED is not a halt.
+                # speed held where the law meets the holding force; with delta = 1 the
+                # explicit steps dip the speed below zero by round-off: each dip read as a
+                # halt would stop the base, which breaks away again at once, forever. A dip
+                # of under _GRAZE_SPEED is not a halt. (delta < 1: _Friction.creeps.)
                 rhs = _slip_rhs(structure, ground, s)
-                events_fn = [_stop_event(s, t, _GRAZE_SPEED if rising else 0.0)]
-            res = solve_ivp(rhs, (t, t_end), y, method="DOP853", rtol=rtol, atol=atol,
-                            dense_output=True, events=events_fn)
+                events_fn = [_stop_event(s, t, friction.stop_speed)]
+            if s and friction.creeps:   # stiff: the law's slope at _CREEP_SPEED, per unit
+                # mass, is ~1e7 1/s at delta 0.1
+                res = solve_ivp(rhs, (t, t_end), y, method="Radau", jac=_slip_jac(structure, s),
+                                rtol=rtol, atol=atol, dense_output=True, events=events_fn)
+            else:
+                res = solve_ivp(rhs, (t, t_end), y, method="DOP853", rtol=rtol, atol=atol,
+                                dense_output=True, events=events_fn)
             if res.status < 0:
                 raise RuntimeError(f"solve_ivp failed at t = {t:.12g} s: {res.message}")
             t1, y1, status = float(res.t[-1]), res.y[:, -1].copy(), res.status
@@ -288,11 +351,12 @@ def _graze(structure: _System, ground, sol, t0: float, t1: float, s: int) -> flo
     if s == 0:
         F = (np.sum(structure.K_f @ Y[:n], axis=0) + np.sum(structure.C_f @ Y[n + 1:2 * n + 1], axis=0)
              - structure.m_b * np.array([ground(t) for t in ts]) - structure.k_p * Y[n])
-        g = np.abs(F) - structure.friction.F_s
-        event = lambda t: abs(_holding_force(structure, sol(t), ground(t))) - structure.friction.F_s  # noqa: E731
+        g = np.abs(F) - structure.friction.holding
+        event = lambda t: abs(_holding_force(structure, sol(t), ground(t))) - structure.friction.holding  # noqa: E731
     else:
-        g = -s * Y[-1] - _GRAZE_SPEED
-        event = lambda t: -s * sol(t)[-1] - _GRAZE_SPEED  # noqa: E731
+        rest = structure.friction.stop_speed
+        g = rest - s * Y[-1]
+        event = lambda t: rest - s * sol(t)[-1]  # noqa: E731
     hits = np.nonzero(g > 0.0)[0]
     if len(hits) == 0:
         return None
@@ -304,13 +368,17 @@ def _graze(structure: _System, ground, sol, t0: float, t1: float, s: int) -> flo
 
 
 def _switch(structure: _System, y: np.ndarray, ug: float, s: int) -> tuple[int, str | None]:
-    """Phase after a located event; y is updated in place (v_b = 0 exactly at a stop)."""
+    """Phase after a located event; y is updated in place (v_b = 0 exactly at a stop, the
+    start speed when a slip starts from rest)."""
     if s == 0:   # |F_req| has just reached F_s: slide its way (eq. 9)
-        return (1 if _holding_force(structure, y, ug) > 0 else -1), "slip"
+        new = 1 if _holding_force(structure, y, ug) > 0 else -1
+        _leave_rest(structure, y, new)
+        return new, "slip"
     y[-1] = 0.0
     new = _decide_at_rest(structure, y, ug)
     if new == 0:
         return 0, "stick"
+    _leave_rest(structure, y, new)
     return new, ("reverse" if new != s else None)   # same direction: a momentary halt
 
 

@@ -54,6 +54,7 @@ PEAK_MARGIN = 5e-3
 PEAK_NEWTON_STEPS = 3  # at most, on a peak inside a segment
 PEAK_RTOL = 1e-10  # a peak inside a segment: relative error left by its search
 CREEP_ROUNDOFF = 1e-13  # a rising law's slip: base speeds below this relative size are round-off
+CREEP_DRIFT = 1e-8  # a creep this slow moves the base 1e-8 of (F_s / m_t) h_s^2 a segment (holding_limit)
 
 
 @ti.func
@@ -188,6 +189,24 @@ def creep_speed(vb: ti.f64, F: ti.f64, k_p: ti.f64, ub: ti.f64, p: ti.f64, a0: t
 
 
 @ti.func
+def holding_limit(fractional: ti.i32, F_d: ti.f64, F_s: ti.f64, vs: ti.f64, dl: ti.f64,
+                  m_t: ti.f64, h_s: ti.f64) -> ti.f64:
+    """The largest force held in stick: F_s, except under a rising law with delta < 1, whose
+    slope is infinite at rest; there it is the law at the creep speed CREEP_DRIFT (F_s / m_t)
+    h_s. A creep that slow moves the base under 1e-8 of what friction moves it in a slip
+    segment, so it is held instead, friction equal to the holding force, as in the creep.
+    Without it the base halted, slid on and halted again 4e-7 s later, 32 times a segment
+    (a rigid block under El Centro, delta 0.2), and at delta 0.1 the light buildings gave
+    anomalies. The limit is 1.3 % of F_d - F_s above F_s at delta 0.2 and 11 % at 0.1
+    (v_s = 0.1 m/s, h_s = 0.01 s)."""
+    F_hold = F_s
+    if fractional:
+        v_creep = CREEP_DRIFT * F_s / m_t * h_s
+        F_hold = F_d - (F_d - F_s) * ti.exp(-ti.pow(v_creep / vs, dl))
+    return F_hold
+
+
+@ti.func
 def phase_factors(nm: ti.template(), fac_phases: ti.template(), p: ti.i32):
     """Phase p's factors over a segment, an FM3 slip segment and half of one."""
     full = ti.Matrix.zero(ti.f64, nm, 8)
@@ -233,6 +252,7 @@ def simulate_kernel(
         h_s = h / rec_split[r]  # FM3's slip segments: its collocation needs them shorter
         rising = stribeck == 1 and F_s < F_d  # Constantinou's law: friction rising with speed
         fractional = rising and dl < 1.0  # friction rises as a fractional power of the speed
+        F_hold = holding_limit(fractional, F_d, F_s, vs, dl, m_t, h_s)
         shortest = MIN_FRACTION * h_s
         if fractional:
             shortest = RISING_MIN_FRACTION * h_s
@@ -348,7 +368,7 @@ def simulate_kernel(
                                                a1, sa)
                     if phase == STICK:
                         d = 1.0 if sig1 > 0.0 else -1.0
-                    g1 = event_g(phase, sig1, d, F_s)
+                    g1 = event_g(phase, sig1, d, F_hold)
                     hi, x_hi, ub_hi, vb_hi, F_hi = tau, x1, ub1, vb1, F_end
                     event = g1 > creep or (phase == SLIP and (g1 >= creep or not slid))
                     # (not in a slip that starts here from rest: under FM3 its initial
@@ -358,7 +378,7 @@ def simulate_kernel(
                         d_in = d
                         if phase == STICK:
                             d_in = 1.0 if sig_in > 0.0 else -1.0
-                        if theta > 0.0 and event_g(phase, sig_in, d_in, F_s) > -GRAZE * (
+                        if theta > 0.0 and event_g(phase, sig_in, d_in, F_hold) > -GRAZE * (
                                 ti.abs(sig0) + ti.abs(sig1)):
                             t_in = theta * tau
                             fac_in = modal_factors(nm, lam_c, t_in)
@@ -367,7 +387,7 @@ def simulate_kernel(
                                                                s2, a0, sa, t_in)
                             if event_g(phase, phase_signal_value(n, pend, floor, bi, m_b, k_p, phase, x_in,
                                                                  ub_in, vb_in, a0 + sa * t_in),
-                                       d_in, F_s) >= creep:
+                                       d_in, F_hold) >= creep:
                                 event = True
                                 d = d_in
                                 hi, x_hi, ub_hi, vb_hi = t_in, x_in, ub_in, vb_in
@@ -375,7 +395,7 @@ def simulate_kernel(
                     if event:
                         tau, y1, x1, ub1, vb1, s1, s2 = locate_event(
                             n, nm, pend, lam_c, V_c, beta_c, betag_c, cv_c, acc_c, floor, bi, m_b, m_t, k_p,
-                            phase, stribeck, y, x, ub, vb, F, a0, sa, d, F_d, F_s, vs, dl, F_N, hi,
+                            phase, stribeck, y, x, ub, vb, F, a0, sa, d, F_d, F_s, F_hold, vs, dl, F_N, hi,
                             x_hi, ub_hi, vb_hi, F_hi)
                         a1 = a0 + sa * tau
                         F_end = F + (s1 + s2 * tau) * tau
@@ -437,7 +457,7 @@ def simulate_kernel(
                             # else slide on in the direction of the unbalanced force (eq. 9)
                             vb = 0.0
                             F_req = holding_force(n, pend, floor, bi, x, m_b, k_p, ub, a1)
-                            if ti.abs(F_req) <= F_s:
+                            if ti.abs(F_req) <= F_hold:
                                 new_phase = STICK
                                 F = F_req
                             else:

@@ -187,7 +187,8 @@ def locate_event(n: ti.template(), nm: ti.template(), pend: ti.template(), lam_c
                  cv_c: ti.template(), acc_c: ti.template(), floor: ti.template(), bi: ti.i32,
                  m_b: ti.f64, m_t: ti.f64, k_p: ti.f64, phase: ti.i32, stribeck: ti.i32, y0, x0,
                  ub0: ti.f64, vb0: ti.f64, F0: ti.f64, a0: ti.f64, sa: ti.f64, d: ti.f64,
-                 F_d: ti.f64, F_s: ti.f64, vs: ti.f64, dl: ti.f64, F_N: ti.f64, hi: ti.f64, x1,
+                 F_d: ti.f64, F_s: ti.f64, F_hold: ti.f64, vs: ti.f64, dl: ti.f64, F_N: ti.f64,
+                 hi: ti.f64, x1,
                  ub1: ti.f64, vb1: ti.f64, F1: ti.f64):
     """The event time in (0, hi], given g(hi) >= 0 at the trial end state (x1, ub1, vb1, F1),
     and the state there (y, x, ub, vb) with the friction ramp (s1, s2) that led to it:
@@ -201,10 +202,10 @@ def locate_event(n: ti.template(), nm: ti.template(), pend: ti.template(), lam_c
     acc1, ab1 = rates(n, pend, acc_c, floor, bi, m_t, k_p, phase, x1, ub1, a0 + sa * hi, F1)
     q0, dq0 = phase_signal(n, pend, floor, bi, m_b, k_p, phase, x0, acc0, ub0, vb0, ab0, a0, sa)
     q1, dq1 = phase_signal(n, pend, floor, bi, m_b, k_p, phase, x1, acc1, ub1, vb1, ab1, a0 + sa * hi, sa)
-    g0 = event_g(phase, q0, d, F_s)
+    g0 = event_g(phase, q0, d, F_hold)
     y_t, x_t, ub_t, vb_t = y0, x0, ub0, vb0
     s1, s2 = 0.0, 0.0
-    t = hermite_root(g0, sigma * dq0, event_g(phase, q1, d, F_s), sigma * dq1, hi)
+    t = hermite_root(g0, sigma * dq0, event_g(phase, q1, d, F_hold), sigma * dq1, hi)
     if phase == SLIP and stribeck == 1 and F_s < F_d:
         # a rising law's trial ramp flags a halt where the true motion halts, sticks for a
         # moment and breaks away the same way inside the segment, so the base may be moving
@@ -246,7 +247,7 @@ def locate_event(n: ti.template(), nm: ti.template(), pend: ti.template(), lam_c
                             F0 + (s1 + s2 * t) * t)
         q, dq = phase_signal(n, pend, floor, bi, m_b, k_p, phase, x_t, acc_t, ub_t, vb_t, ab_t,
                              a0 + sa * t, sa)
-        g = event_g(phase, q, d, F_s)
+        g = event_g(phase, q, d, F_hold)
         dg = sigma * dq
         if g >= 0.0:
             hi = t
