@@ -190,20 +190,23 @@ def creep_speed(vb: ti.f64, F: ti.f64, k_p: ti.f64, ub: ti.f64, p: ti.f64, a0: t
 
 @ti.func
 def holding_limit(fractional: ti.i32, F_d: ti.f64, F_s: ti.f64, vs: ti.f64, dl: ti.f64,
-                  m_t: ti.f64, h_s: ti.f64) -> ti.f64:
-    """The largest force held in stick: F_s, except under a rising law with delta < 1, whose
-    slope is infinite at rest; there it is the law at the creep speed CREEP_DRIFT (F_s / m_t)
-    h_s. A creep that slow moves the base under 1e-8 of what friction moves it in a slip
-    segment, so it is held instead, friction equal to the holding force, as in the creep.
-    Without it the base halted, slid on and halted again 4e-7 s later, 32 times a segment
-    (a rigid block under El Centro, delta 0.2), and at delta 0.1 the light buildings gave
-    anomalies. The limit is 1.3 % of F_d - F_s above F_s at delta 0.2 and 11 % at 0.1
-    (v_s = 0.1 m/s, h_s = 0.01 s)."""
-    F_hold = F_s
+                  m_t: ti.f64, h_s: ti.f64):
+    """(v_hold, F_hold): the largest force held in stick, F_hold, and the speed at which a
+    slip from rest starts, v_hold. F_s and 0, except under a rising law with delta < 1, whose
+    slope is infinite at rest: there v_hold is the creep speed CREEP_DRIFT (F_s / m_t) h_s and
+    F_hold the law there. A creep that slow moves the base under 1e-8 of what friction moves
+    it in a slip segment, so it is held instead, friction equal to the holding force, as in
+    the creep; when the hold gives, the creep is at v_hold, friction at F_hold. Without the
+    hold the base halted, slid on and halted again 4e-7 s later, 32 times a segment (a rigid
+    block under El Centro, delta 0.2), and at delta 0.1 the light buildings gave anomalies;
+    leaving it at rest with friction at F_s instead, a one-storey pendulum (T = 0.5 s, R = 2
+    m) was 5.2e-5 off the reference solver at delta 0.1 (1.5e-7 from v_hold). F_hold is 1.3 %
+    of F_d - F_s above F_s at delta 0.2 and 11 % at 0.1 (v_s = 0.1 m/s, h_s = 0.01 s)."""
+    v_hold, F_hold = 0.0, F_s
     if fractional:
-        v_creep = CREEP_DRIFT * F_s / m_t * h_s
-        F_hold = F_d - (F_d - F_s) * ti.exp(-ti.pow(v_creep / vs, dl))
-    return F_hold
+        v_hold = CREEP_DRIFT * F_s / m_t * h_s
+        F_hold = F_d - (F_d - F_s) * ti.exp(-ti.pow(v_hold / vs, dl))
+    return v_hold, F_hold
 
 
 @ti.func
@@ -252,7 +255,7 @@ def simulate_kernel(
         h_s = h / rec_split[r]  # FM3's slip segments: its collocation needs them shorter
         rising = stribeck == 1 and F_s < F_d  # Constantinou's law: friction rising with speed
         fractional = rising and dl < 1.0  # friction rises as a fractional power of the speed
-        F_hold = holding_limit(fractional, F_d, F_s, vs, dl, m_t, h_s)
+        v_hold, F_hold = holding_limit(fractional, F_d, F_s, vs, dl, m_t, h_s)
         shortest = MIN_FRACTION * h_s
         if fractional:
             shortest = RISING_MIN_FRACTION * h_s
@@ -477,6 +480,11 @@ def simulate_kernel(
                         if phase == SLIP:
                             F = sliding_force(mdl, d, 0.0, F_d, F_s, vs, dl)
                             dF = 0.0
+                            if fractional:  # it leaves the hold (holding_limit)
+                                vb = d * v_hold
+                                F = d * F_hold
+                                if ti.static(pend):  # vb into the modal state
+                                    y = modal(n, nm, pend, W, bi, phase, x, ub, vb)
                     done += tau
                     if event:
                         events += 1

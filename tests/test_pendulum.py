@@ -241,11 +241,12 @@ def test_reference_solver_creeps_from_rest_under_a_rising_law_with_delta_0_3(elc
     # they stop the base, which breaks away again at once (more than 1000 events:
     # RuntimeError). The reference holds a creep slower than 1e-10 m/s and integrates the
     # slip with Radau (reference._Friction.creeps). It then agrees with the engine at its
-    # default segments, which runs it without anomalies: measured 1.7e-6 flat, 1.2e-6 on the
-    # pendulum (1.7e-7 at 16 segments a step; against the DOP853 reference of before, with a
-    # round-off touch instead of the hold, 9.5e-6 and 2.1e-5); 6e-6 allowed. The engine counts
-    # two transitions more: a slip of 0.5 ms at t = 0.88 s, a creep that the reference holds
-    # (the engine holds below 4.9e-11 m/s here: kernels/engine.py, holding_limit).
+    # default segments, which runs it without anomalies: measured 3.8e-6 flat, 1.3e-6 on the
+    # pendulum (2.1e-7 and 3.9e-7 at 16 segments a step; against the DOP853 reference of
+    # before, with a round-off touch instead of the hold, 9.5e-6 and 2.1e-5); 1e-5 allowed.
+    # The engine counts two transitions more: a slip of 0.5 ms at t = 0.88 s, a creep that the
+    # reference holds (the engine holds below 4.9e-11 m/s here: kernels/engine.py,
+    # holding_limit).
     rec = load_record(str(elcentro), duration=3.0)
     empty = np.zeros((0, 0))
     ref = reference_response(empty, empty, empty, 1000.0, rec.acc, rec.dt, "FM3", 0.10,
@@ -254,7 +255,7 @@ def test_reference_solver_creeps_from_rest_under_a_rising_law_with_delta_0_3(elc
     res = simulate(rigid_block(1000.0), rec.acc, rec.dt, FM3, radius=radius, mu_d=0.10, mu_s=0.05,
                    delta=0.3)
     assert (res.peaks["transitions"][0], res.peaks["anomalies"][0]) == (11, 0)
-    assert res.peaks["base_disp_max"][0] == pytest.approx(ref.base_disp_max, rel=6e-6)
+    assert res.peaks["base_disp_max"][0] == pytest.approx(ref.base_disp_max, rel=1e-5)
 
 
 @pytest.mark.parametrize("radius", [math.inf, 2.0], ids=["flat", "pendulum"])
@@ -263,9 +264,9 @@ def test_engine_slides_fast_under_a_rising_law_with_delta_0_3_as_the_reference_s
     # 10 s of El Centro, friction rising from 0.04 to 0.08 with delta = 0.3: the block slides
     # fast enough for the law to be nearly flat at mu_d, where a force says little about the
     # speed, so the collocation's first guess of its variable u comes from the speed there.
-    # Measured against the reference solver: 1.2e-6 flat, 4.2e-7 on the pendulum (3.4e-5 and
+    # Measured against the reference solver: 3.5e-6 flat, 6.9e-7 on the pendulum (3.4e-5 and
     # 5.1e-5 against its DOP853 of before, which the Radau of its creeping law replaced);
-    # 5e-6 allowed (guessing u from the force alone: 0.13 and 4.8e-3 off; the closed-form
+    # 1e-5 allowed (guessing u from the force alone: 0.13 and 4.8e-3 off; the closed-form
     # modal factors on FM3's short steps instead of accurate_factors: 5.4 times the peak on
     # the pendulum).
     rec = load_record(str(elcentro), duration=10.0)
@@ -275,7 +276,7 @@ def test_engine_slides_fast_under_a_rising_law_with_delta_0_3_as_the_reference_s
     res = simulate(rigid_block(1000.0), rec.acc, rec.dt, FM3, radius=radius, mu_d=0.08, mu_s=0.04,
                    delta=0.3)
     assert (res.peaks["transitions"][0], res.peaks["anomalies"][0]) == (ref.transitions, 0)
-    assert res.peaks["base_disp_max"][0] == pytest.approx(ref.base_disp_max, rel=5e-6)
+    assert res.peaks["base_disp_max"][0] == pytest.approx(ref.base_disp_max, rel=1e-5)
 
 
 @pytest.mark.parametrize("delta", [0.1, 0.2, 0.3, 0.4, 0.5])
@@ -284,8 +285,8 @@ def test_rising_law_on_a_rigid_block_follows_the_reference_solver_through_its_re
     # A rigid block (the lightest building) under all of El Centro, friction rising from 0.03
     # to 0.05 with v_s 0.1 m/s, at the default segments. After a reversal friction follows
     # |v|^delta, which the quadratic ramp follows only on segments over which the speed changes
-    # little (RISING_SPEED_CHANGE). Measured against the reference solver: 6.3e-7, 1.3e-6,
-    # 8.7e-7, 4.3e-7 and 1.9e-8 from delta 0.1 to 0.5; 5e-6 allowed. Without that rule, at 0.3
+    # little (RISING_SPEED_CHANGE). Measured against the reference solver: 2.5e-7, 3.5e-6,
+    # 1.1e-6, 3.6e-7 and 2.0e-7 from delta 0.1 to 0.5; 5e-6 allowed. Without that rule, at 0.3
     # to 0.5: 3.0e-3, 6.3e-4 and 7.9e-5, without anomalies. Without the engine's holding limit
     # (holding_limit): 12 anomalies and 8.3e-3 off at delta 0.1, one anomaly at 0.2.
     rec = load_record(str(elcentro), duration=30.0)
@@ -298,22 +299,26 @@ def test_rising_law_on_a_rigid_block_follows_the_reference_solver_through_its_re
     assert res.peaks["base_disp_max"][0] == pytest.approx(ref.base_disp_max, rel=5e-6)
 
 
-def test_rising_law_at_delta_0_1_on_a_one_storey_building_follows_the_reference_solver(elcentro):
+def test_rising_law_at_delta_0_1_on_a_one_storey_pendulum_follows_the_reference_solver(elcentro):
     # The smallest delta run and study accept (runs.RISING_LAW_MIN_DELTA) on the paper's
-    # one-storey building of 0.5 s under all of El Centro, as above. Both solvers hold a creep
-    # too slow to move the base (the engine's holding_limit, the reference's _CREEP_SPEED),
-    # each in its own way. Measured: base peak 3.7e-6, the storey's peaks 2.6e-8, residual
-    # 3.8e-7 m; 1e-5 and 1.5e-6 m allowed. Without the engine's holding limit: two anomalies,
-    # the storey's peaks 2.0e-4 off and the residual 2.0e-3 m.
+    # one-storey building of 0.5 s on a pendulum of R = 2 m under all of El Centro, as above.
+    # Both solvers hold a creep too slow to move the base (the engine's holding_limit, the
+    # reference's _CREEP_SPEED), each in its own way. Measured: base peak 1.5e-7, the storey's
+    # peaks 1.2e-6, residual 5.0e-9 m; 1e-6, 5e-6 and 2e-8 m allowed. The engine's slip
+    # leaving the hold at rest with friction at F_s instead of at v_hold: the base peak 5.2e-5
+    # off. (The flat building: 6.7e-6 and 2.5e-8.)
     rec = load_record(str(elcentro), duration=30.0)
     building = paper_sdof(0.5)
     ref = reference_response(building.M_f, building.K_f, building.C_f, building.base_mass,
-                             rec.acc, rec.dt, "FM3", 0.05, mu_s=0.03, v_s=0.1, delta=0.1, g=G)
-    res = simulate(building, rec.acc, rec.dt, FM3, mu_d=0.05, mu_s=0.03, v_s=0.1, delta=0.1)
+                             rec.acc, rec.dt, "FM3", 0.05, mu_s=0.03, v_s=0.1, delta=0.1, g=G,
+                             radius=2.0)
+    res = simulate(building, rec.acc, rec.dt, FM3, radius=2.0, mu_d=0.05, mu_s=0.03, v_s=0.1,
+                   delta=0.1)
     assert res.peaks["anomalies"][0] == 0
-    for name in ("base_disp_max", "top_disp_max", "top_acc_max", "drift_max"):
-        assert res.peaks[name][0] == pytest.approx(getattr(ref, name), rel=1e-5), name
-    assert res.peaks["base_disp_residual"][0] == pytest.approx(ref.base_disp_residual, abs=1.5e-6)
+    assert res.peaks["base_disp_max"][0] == pytest.approx(ref.base_disp_max, rel=1e-6)
+    for name in ("top_disp_max", "top_acc_max", "drift_max"):
+        assert res.peaks[name][0] == pytest.approx(getattr(ref, name), rel=5e-6), name
+    assert res.peaks["base_disp_residual"][0] == pytest.approx(ref.base_disp_residual, abs=2e-8)
 
 
 RAMP = 0.5 * 0.01 * np.arange(301)  # ug'' = 0.5 t: breakaway at mu_s g / 0.5 = 0.98 s

@@ -43,8 +43,8 @@ def test_building_toml_keys(tmp_path):
     (["--isolator", "pendulum"], "--isolator: isolator = 'pendulum' needs a radius"),
     (["--isolator", "flat", "--radius", "2"], "radius = 2.0 is given with isolator = 'flat'"),
     (["--model", "FM2", "--mu-s", "0.03"], "--mu-s: mu_s = 0.03 must be >= mu_d = 0.05 for FM2"),
-    # a rising law below the smallest delta the engine follows (at delta 0.05 a rigid block's
-    # base peak on El Centro is 3.5e-4 off the reference solver)
+    # a rising law below the smallest delta the engine follows (at delta 0.05 a one-storey
+    # building's base peak on El Centro is 1.4e-4 off the reference solver)
     (["--model", "FM3", "--mu-s", "0.03", "--delta", "0.05"],
      "--delta: delta = 0.05 with mu_s < mu_d (friction rising with speed) must be >= 0.1"),
 ])
