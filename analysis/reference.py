@@ -15,13 +15,13 @@ Written with scipy's ``solve_ivp`` and event functions, separately from the Taic
 
 The state is always ``y = [u_1..u_N, u_b, v_1..v_N, v_b]`` (relative to base / ground), so
 stick and slip segments share one layout and N = 0 (a rigid block) needs no special case.
-Each record interval (where the piecewise-linear ground acceleration is smooth) and each
-phase is integrated separately with DOP853 (8th order, the most accurate explicit method in
-scipy at rtol ~ 1e-10; the systems are not stiff), except the slip of a rising law with
-delta < 1, which is stiff near rest: Radau there (see _Friction.creeps). Events are located by ``solve_ivp`` with
-``brentq`` on the step's dense output to ``4 eps`` (relative), far inside the 1e-10 s the
-paper asks for; what remains is the global error of the computed state, which moves event
-times by ~1e-11 s at rtol = 1e-10 (checked against rtol = 1e-12 in tests/test_reference.py).
+Each record interval (where the piecewise-linear ground acceleration is smooth) and each phase
+is integrated separately with DOP853 (8th order, the most accurate explicit method in scipy at
+rtol ~ 1e-10; the systems are not stiff), except the slip of a rising law with delta < 1, which
+is stiff near rest: Radau there (see _Friction.creeps). Events are located by ``solve_ivp``
+with ``brentq`` on the step's dense output to ``4 eps`` (relative), far inside the 1e-10 s the
+paper asks for; what remains is the global error of the computed state, which moves event times
+by ~1e-11 s at rtol = 1e-10 (checked against rtol = 1e-12 in tests/test_reference.py).
 """
 from __future__ import annotations
 
@@ -251,13 +251,13 @@ def _breakaway_event(structure: _System, ground):
     return event
 
 
-def _stop_event(s: int, t_start: float, rest: float):
+def _stop_event(s: int, t_start: float, stop: float):
     # s v_b falls to the stop speed (zero, or as _Friction.stop_speed says). A slip from rest
     # may start there: that is where the base leaves rest, not a stop, and brentq would return
     # it at once (the bracket's left end), so it reads as positive and the crossing inside the
     # step is found.
     def event(t, y):
-        return 1.0 if t == t_start else s * y[-1] - rest
+        return 1.0 if t == t_start else s * y[-1] - stop
     event.terminal, event.direction = True, -1.0
     return event
 
@@ -275,7 +275,7 @@ def _decide_at_rest(structure: _System, y: np.ndarray, ug: float) -> int:
 
 
 def _leave_rest(structure: _System, y: np.ndarray, s: int) -> None:
-    """A slip in direction s starts from rest: at the rest speed (in place)."""
+    """A slip in direction s starts from rest: at its start speed (in place)."""
     y[-1] = s * structure.friction.start_speed
 
 
@@ -354,9 +354,9 @@ def _graze(structure: _System, ground, sol, t0: float, t1: float, s: int) -> flo
         g = np.abs(F) - structure.friction.holding
         event = lambda t: abs(_holding_force(structure, sol(t), ground(t))) - structure.friction.holding  # noqa: E731
     else:
-        rest = structure.friction.stop_speed
-        g = rest - s * Y[-1]
-        event = lambda t: rest - s * sol(t)[-1]  # noqa: E731
+        stop = structure.friction.stop_speed
+        g = stop - s * Y[-1]
+        event = lambda t: stop - s * sol(t)[-1]  # noqa: E731
     hits = np.nonzero(g > 0.0)[0]
     if len(hits) == 0:
         return None
