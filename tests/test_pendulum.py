@@ -11,6 +11,7 @@ from scipy import integrate, optimize
 
 from analysis.buildings import G, family_member, paper_4story, paper_sdof, rigid_block
 from analysis.motions.records import load_record
+from analysis import reference
 from analysis.reference import reference_response
 from kernels.batch import Batch, PackedRecords, run_batch
 from kernels.friction import FM1, FM2, FM3
@@ -256,6 +257,24 @@ def test_reference_solver_creeps_from_rest_under_a_rising_law_with_delta_0_3(elc
                    delta=0.3)
     assert (res.peaks["transitions"][0], res.peaks["anomalies"][0]) == (11, 0)
     assert res.peaks["base_disp_max"][0] == pytest.approx(ref.base_disp_max, rel=1e-5)
+
+
+def test_reference_solver_ends_a_creep_below_its_start_speed(elcentro, monkeypatch):
+    # A slip from the hold starts at _CREEP_SPEED with friction at the holding force, so its
+    # creep sits at that speed; ended there, a round-off dip below it halted the base, which
+    # slid on at once from the same instant, forever (held below 1e-12 m/s at rtol 1e-12: more
+    # than 1000 events in the interval at 0.62 s). It ends at half the start speed instead.
+    # Measured against the default (1e-10 m/s, rtol 1e-10) on 1 s of El Centro: the same 5
+    # transitions, the peak within 2.9e-10; 3e-9 allowed.
+    rec = load_record(str(elcentro), duration=1.0)
+    empty = np.zeros((0, 0))
+    args = (empty, empty, empty, 1000.0, rec.acc, rec.dt, "FM3", 0.05)
+    kw = dict(mu_s=0.03, v_s=0.1, delta=0.1, g=G)
+    default = reference_response(*args, **kw)
+    monkeypatch.setattr(reference, "_CREEP_SPEED", 1e-12)
+    fine = reference_response(*args, rtol=1e-12, **kw)
+    assert fine.transitions == default.transitions == 5
+    assert fine.base_disp_max == pytest.approx(default.base_disp_max, rel=3e-9)
 
 
 @pytest.mark.parametrize("radius", [math.inf, 2.0], ids=["flat", "pendulum"])
