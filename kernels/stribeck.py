@@ -5,7 +5,7 @@ there (a Lobatto IIIA-type rule, fourth order). Everything else stays in closed 
 speed at any t is affine in (s1, s2), so the collocation is a 2 x 2 Newton solve on scalars.
 A slip that halts at the segment's end has F = d F_s there (the law at v -> 0) and only the
 middle value is solved for. Under a rising law (Constantinou's, F_s < F_d) the unknowns are
-the law's variable at the two points instead of the forces (`rising_collocation`).
+the log speed at the two points instead of the forces (`rising_collocation`).
 """
 import taichi as ti
 
@@ -14,6 +14,7 @@ from .loops import indices, passes
 from .propagate import cmul, ground_forcing, modal_advance, real_dot
 
 NEWTON_ITERATIONS = 12
+RISING_ITERATIONS = 24  # a rising law's collocation (rising_collocation)
 
 
 @ti.func
@@ -47,27 +48,26 @@ def speed_affine(nm: ti.template(), pend: ti.template(), fac, cv_c: ti.template(
     return A, B1, B2
 
 
-@ti.func
-def rising_powers(dl: ti.f64):
-    """(e, p) of Constantinou's law in its variable u: F = F_d - (F_d - F_s) exp(-u^e),
-    v = v_s u^p, both >= 1 (u = (|v| / v_s)^delta for delta < 1, |v| / v_s otherwise)."""
-    return ti.max(dl, 1.0), ti.max(1.0, 1.0 / dl)
+# the rising law's collocation variable, the log speed w = ln(|v| / v_s), goes no lower than
+# where the law is F_s to 1e-17 of F_d - F_s and the speed 1e-17 of v_s (rising_floor)
+RISING_FLOOR = -40.0
 
 
 @ti.func
-def rising_law(d: ti.f64, u: ti.f64, F_d: ti.f64, F_s: ti.f64, vs: ti.f64, dl: ti.f64):
-    """Constantinou's law (F_s < F_d) in its collocation variable u >= 0: u = (|v| / v_s)^delta
-    for delta < 1, |v| / v_s otherwise, so that both the force and the speed have finite
-    slopes at rest (in v itself the force's slope is infinite there for delta < 1, and
-    Newton on it overshoots past v = 0). Returns F, dF/du, v, dv/du."""
-    e, p = rising_powers(dl)
-    ue1, up1 = 1.0, 1.0  # u^(e - 1), u^(p - 1)
-    if e != 1.0:
-        ue1 = ti.pow(u, e - 1.0)
-    if p != 1.0:
-        up1 = ti.pow(u, p - 1.0)
-    rise = (F_d - F_s) * ti.exp(-ue1 * u)
-    return d * (F_d - rise), d * rise * e * ue1, d * vs * up1 * u, d * vs * p * up1
+def rising_law(d: ti.f64, w: ti.f64, F_d: ti.f64, F_s: ti.f64, vs: ti.f64, dl: ti.f64):
+    """Constantinou's law (F_s < F_d) in the log speed w = ln(|v| / v_s): the force F, its
+    slope dF/dw (times d) and the speed v. In w the law is a smooth step of width ~1 / delta
+    and the speed an exponential, so the speeds' residuals taken in log (rising_collocation)
+    have slopes of at most -1 and no kink at rest."""
+    ud = ti.exp(dl * w)  # (|v| / v_s)^delta
+    rise = (F_d - F_s) * ti.exp(-ud)
+    return d * (F_d - rise), rise * ud * dl, d * vs * ti.exp(w)
+
+
+@ti.func
+def rising_floor(dl: ti.f64) -> ti.f64:
+    """The lowest log speed the collocation takes: the law is F_s there (RISING_FLOOR)."""
+    return RISING_FLOOR / ti.min(dl, 1.0)
 
 
 @ti.func
@@ -76,60 +76,91 @@ def rising_collocation(Am: ti.f64, B1m: ti.f64, B2m: ti.f64, Ae: ti.f64, B1e: ti
                        F_mid: ti.f64, F_end: ti.f64, tau: ti.f64, d: ti.f64, F_d: ti.f64, F_s: ti.f64,
                        vs: ti.f64, dl: ti.f64, F_N: ti.f64, halting: ti.i32):
     """(F_mid, F_end, slid) under Constantinou's law from first guesses of the forces: Newton
-    on the speeds' residuals (the affine speed minus the law's speed) in the law's variable u
-    of each collocation point, kept at u >= 0. The residual falls monotonically with u (more
-    friction, less speed), so a point whose residual stays negative at u = 0 is a halt: even
-    the least sliding friction, F_s, would turn the base round (slid = False)."""
+    in the log speeds w of the two collocation points (rising_law), each point's residual
+    its affine speed against the law's (speed_row). In the law's own variable
+    (|v| / v_s)^delta the speed is its 1 / delta-th power, and a step from below overshot by
+    orders of magnitude and crept back by a factor 1 - delta an iterate: at delta 0.02 it
+    had not converged after 12 iterates (a rigid block under El Centro was 5.5e-3 off the
+    reference solver). Converged when the speeds' misfit is what a force error of 1e-13 F_N
+    would make, or when the steps in w fall below 1e-9 (round-off: a creep of 1e-18 m/s is
+    below what the affine speed resolves, and the misfit there stays near 1e-13). A point at the floor (rising_floor, friction F_s) whose
+    speed stays wrong-signed is a halt: even the least sliding friction would turn the base
+    round (slid = False)."""
+    floor = rising_floor(dl)
     s1, s2 = ramp(F0, F_mid, F_end, tau)
-    u_mid = first_guess(d, F_mid, Am + B1m * s1 + B2m * s2, F_d, F_s, vs, dl)
-    u_end = first_guess(d, F_end, Ae + B1e * s1 + B2e * s2, F_d, F_s, vs, dl)
+    w_mid = first_guess(d, F_mid, Am + B1m * s1 + B2m * s2, F_d, F_s, vs, dl)
+    w_end = first_guess(d, F_end, Ae + B1e * s1 + B2e * s2, F_d, F_s, vs, dl)
     if halting == 1:
-        F_end, u_end = d * F_s, 0.0
-    H_mid, H_end = 0.0, 0.0
-    for _ in range(NEWTON_ITERATIONS):
-        F_mid, kF_mid, v_mid, kv_mid = rising_law(d, u_mid, F_d, F_s, vs, dl)
-        kF_end, v_end, kv_end = 0.0, 0.0, 0.0
+        F_end = d * F_s
+    past = False
+    for _ in range(RISING_ITERATIONS):
+        F_mid, G_mid, v_mid = rising_law(d, w_mid, F_d, F_s, vs, dl)
+        G_end, v_end = 0.0, 0.0
         if halting == 0:
-            F_end, kF_end, v_end, kv_end = rising_law(d, u_end, F_d, F_s, vs, dl)
+            F_end, G_end, v_end = rising_law(d, w_end, F_d, F_s, vs, dl)
         s1, s2 = ramp(F0, F_mid, F_end, tau)
-        H_mid = Am + B1m * s1 + B2m * s2 - v_mid
-        H_end = Ae + B1e * s1 + B2e * s2 - v_end
-        # converged when the speeds' misfit is what a force error of 1e-13 F_N would make
-        misfit = ti.abs(H_mid / jm_m)
+        A_mid = d * (Am + B1m * s1 + B2m * s2)
+        A_end = d * (Ae + B1e * s1 + B2e * s2)
+        V_mid, V_end = d * v_mid, d * v_end
+        misfit = ti.abs((A_mid - V_mid) / jm_m)
         if halting == 0:
-            misfit += ti.abs(H_end / je_e)
+            misfit += ti.abs((A_end - V_end) / je_e)
         if misfit < 1e-13 * F_N:
             break
-        J11, J12 = jm_m * kF_mid - kv_mid, jm_e * kF_end
-        du_mid, du_end = H_mid / J11, 0.0
+        J11, J12, R_mid = speed_row(A_mid, V_mid, w_mid, vs, jm_m * G_mid, jm_e * G_end)
+        dw_mid, dw_end = R_mid / J11, 0.0
         if halting == 0:
-            J21, J22 = je_m * kF_mid, je_e * kF_end - kv_end
+            J22, J21, R_end = speed_row(A_end, V_end, w_end, vs, je_e * G_end, je_m * G_mid)
             det = J11 * J22 - J12 * J21
-            du_mid, du_end = (H_mid * J22 - H_end * J12) / det, (J11 * H_end - J21 * H_mid) / det
-        new_mid, new_end = ti.max(u_mid - du_mid, 0.0), ti.max(u_end - du_end, 0.0)
-        # a point held at rest by its bound while its speed stays negative: a halt
-        halted = ((u_mid == 0.0 and new_mid == 0.0 and d * H_mid < 0.0)
-                  or (halting == 0 and u_end == 0.0 and new_end == 0.0 and d * H_end < 0.0))
-        u_mid, u_end = new_mid, new_end
-        if halted:
+            dw_mid, dw_end = (R_mid * J22 - R_end * J12) / det, (J11 * R_end - J21 * R_mid) / det
+        new_mid, new_end = ti.max(w_mid - dw_mid, floor), ti.max(w_end - dw_end, floor)
+        # a point held at the floor (friction F_s) while its speed stays wrong-signed: a halt
+        past = ((w_mid == floor and new_mid == floor and A_mid < V_mid)
+                or (halting == 0 and w_end == floor and new_end == floor and A_end < V_end))
+        # converged too where Newton's steps fall below 1e-9 of the speeds (round-off), but
+        # not on the way to where a wrong-signed speed turns (speed_row)
+        still = (ti.abs(dw_mid) + ti.abs(dw_end) < 1e-9 and A_mid > 0.0
+                 and (halting == 1 or A_end > 0.0))
+        w_mid, w_end = new_mid, new_end
+        if past or still:
             break
-    past = (u_mid == 0.0 and d * H_mid < 0.0) or (halting == 0 and u_end == 0.0 and d * H_end < 0.0)
     return F_mid, F_end, not past
+
+
+@ti.func
+def speed_row(A: ti.f64, V: ti.f64, w: ti.f64, vs: ti.f64, A_own: ti.f64, A_other: ti.f64):
+    """One collocation point's Newton row in the log speeds (diagonal, off-diagonal,
+    residual): A its affine speed in the sliding direction, V the law's speed at its log
+    speed w, A_own and A_other dA/dw of its own and of the other point's log speed. Three
+    forms of one root, each where Newton is safe:
+    - ln(A / V), where the law is flat against the speed (|dA/dw| <= A) or the point lies
+      past its root (A <= V): a step of at most ln(A / V), and from past the root none
+      beyond it;
+    - A - V before the root where the law is steep: the log has its pole at A = 0 just
+      past the root when the creep is slow, and Newton in the log overshot into it (20 to
+      400 iterates at delta 0.05 to 0.01); in the speed itself a step is shorter than 1;
+    - A, where the speed is wrong-signed (friction too high): to where it turns; in A - V
+      a point high on the law crept down by 1 an iterate (150 iterates at delta 0.02)."""
+    J_own, J_other, R = A_own - V, A_other, A - V
+    if A <= 0.0:
+        J_own, J_other, R = ti.min(A_own, -1e-300), A_other, A
+    elif A <= V or -A_own <= A:
+        J_own, J_other, R = A_own / A - 1.0, A_other / A, ti.log(A / vs) - w
+    return J_own, J_other, R
 
 
 @ti.func
 def first_guess(d: ti.f64, F: ti.f64, v: ti.f64, F_d: ti.f64, F_s: ti.f64, vs: ti.f64,
                 dl: ti.f64) -> ti.f64:
-    """The law's variable u of a collocation point from the guessed force F there and the
-    speed v it would give: read off the force where the law still rises (the speed is then
-    small, and its guess poor), off the speed where the law is nearly flat at F_d (the force
-    then says little about the speed)."""
-    e, p = rising_powers(dl)
-    rise = (F_d - d * F) / (F_d - F_s)  # exp(-u^e)
-    u = ti.pow(ti.max(d * v, 0.0) / vs, 1.0 / p)
+    """The log speed w of a collocation point (rising_law) from the guessed force F there and
+    the speed v it would give: read off the force where the law still rises (the speed is
+    then small, and its guess poor), off the speed where the law is nearly flat at F_d (the
+    force then says little about the speed); never below the floor."""
+    rise = (F_d - d * F) / (F_d - F_s)  # exp(-(|v| / v_s)^delta)
+    w = ti.log(ti.max(d * v, 1e-300) / vs)
     if rise > 0.1:
-        u = ti.pow(-ti.log(ti.min(rise, 1.0)), 1.0 / e)
-    return u
+        w = ti.log(ti.max(-ti.log(ti.min(rise, 1.0)), 1e-300)) / dl
+    return ti.max(w, rising_floor(dl))
 
 
 @ti.func
