@@ -58,12 +58,13 @@ FRICTION_BOUNDS = {"mu_d": Bound(0.0), "mu_ratio": Bound(1.0, inclusive=True),
                    "v_s": Bound(0.0), "delta": Bound(0.0)}
 RATIO_BOUNDS = {"FM2": FRICTION_BOUNDS["mu_ratio"], "FM3": Bound(0.0)}
 # Friction rising with speed (FM3, mu_s < mu_d) with delta below this: after a slow breakaway
-# the base creeps far below round-off speed. At delta 0.05 the engine's one-storey building
-# of 2 s is 1.4e-4 off the reference solver on El Centro's base peak, without anomalies:
-# refused rather than run to a suspect answer. From 0.1, on all of El Centro, a rigid block,
-# one-storey buildings of 0.5 and 2 s and the four-storey building, flat and on a pendulum,
-# are within 1.5e-5 of it (README, Engine); the ramp creep within 1.9e-10 of Radau.
-RISING_LAW_MIN_DELTA = 0.1
+# the base creeps far below round-off speed. At delta 0.01 the engine's one-storey building of
+# 0.5 s is 2.1e-4 off the reference solver on El Centro's base peak, without anomalies (the
+# two part at a halt of 4 ms that the engine creeps through): refused rather than run to a
+# suspect answer. From 0.02, on all of El Centro, a rigid block, one-storey buildings of 0.5
+# and 2 s and the four-storey building, flat and on a pendulum, are within 1e-5 of it
+# (README, Engine); the ramp creep within 1.9e-10 of Radau.
+RISING_LAW_MIN_DELTA = 0.02
 # The friction parameters each model reads; the others are carried along but not checked.
 MODEL_PARAMETERS = {"fixed": (), "FM1": ("mu_d",), "FM2": ("mu_d", "mu_ratio"),
                     "FM3": ("mu_d", "mu_ratio", "v_s", "delta")}

@@ -298,16 +298,18 @@ def test_engine_slides_fast_under_a_rising_law_with_delta_0_3_as_the_reference_s
     assert res.peaks["base_disp_max"][0] == pytest.approx(ref.base_disp_max, rel=1e-5)
 
 
-@pytest.mark.parametrize("delta", [0.1, 0.2, 0.3, 0.4, 0.5])
+@pytest.mark.parametrize("delta", [0.02, 0.05, 0.1, 0.2, 0.3, 0.4, 0.5])
 def test_rising_law_on_a_rigid_block_follows_the_reference_solver_through_its_reversals(elcentro,
                                                                                         delta):
     # A rigid block (the lightest building) under all of El Centro, friction rising from 0.03
     # to 0.05 with v_s 0.1 m/s, at the default segments. After a reversal friction follows
     # |v|^delta, which the quadratic ramp follows only on segments over which the speed changes
-    # little (RISING_SPEED_CHANGE). Measured against the reference solver: 2.5e-7, 3.5e-6,
-    # 1.1e-6, 3.6e-7 and 2.0e-7 from delta 0.1 to 0.5; 5e-6 allowed. Without that rule, at 0.3
-    # to 0.5: 3.0e-3, 6.3e-4 and 7.9e-5, without anomalies. Without the engine's holding limit
-    # (holding_limit): 12 anomalies and 8.3e-3 off at delta 0.1, one anomaly at 0.2.
+    # little (RISING_SPEED_CHANGE). Measured against the reference solver: 6.5e-7, 6.4e-8,
+    # 2.9e-8, 1.6e-6, 2.5e-7, 3.4e-7 and 2.0e-7 from delta 0.02 to 0.5; 5e-6 allowed. Without
+    # that rule, at 0.3 to 0.5: 3.0e-3, 6.3e-4 and 7.9e-5, without anomalies. Without the
+    # engine's holding limit (holding_limit): 12 anomalies and 8.3e-3 off at delta 0.1, one
+    # anomaly at 0.2. With the collocation's Newton in (|v| / v_s)^delta instead of the log
+    # speed (rising_collocation): 5.5e-3 off at 0.02.
     rec = load_record(str(elcentro), duration=30.0)
     empty = np.zeros((0, 0))
     ref = reference_response(empty, empty, empty, 1000.0, rec.acc, rec.dt, "FM3", 0.05,
@@ -318,21 +320,23 @@ def test_rising_law_on_a_rigid_block_follows_the_reference_solver_through_its_re
     assert res.peaks["base_disp_max"][0] == pytest.approx(ref.base_disp_max, rel=5e-6)
 
 
-def test_rising_law_at_delta_0_1_on_a_one_storey_pendulum_follows_the_reference_solver(elcentro):
-    # The smallest delta run and study accept (runs.RISING_LAW_MIN_DELTA) on the paper's
-    # one-storey building of 0.5 s on a pendulum of R = 2 m under all of El Centro, as above.
-    # Both solvers hold a creep too slow to move the base (the engine's holding_limit, the
-    # reference's _CREEP_SPEED), each in its own way. Measured: base peak 1.5e-7, the storey's
-    # peaks 1.2e-6, residual 5.0e-9 m; 1e-6, 5e-6 and 2e-8 m allowed. The engine's slip
-    # leaving the hold at rest with friction at F_s instead of at v_hold: the base peak 5.2e-5
-    # off. (The flat building: 6.7e-6 and 2.5e-8.)
+@pytest.mark.parametrize("delta", [0.02, 0.1])
+def test_rising_law_at_small_delta_on_a_one_storey_pendulum_follows_the_reference_solver(
+        elcentro, delta):
+    # At the smallest delta run and study accept (runs.RISING_LAW_MIN_DELTA) and at 0.1, the
+    # paper's one-storey building of 0.5 s on a pendulum of R = 2 m under all of El Centro, as
+    # above. Both solvers hold a creep too slow to move the base (the engine's holding_limit,
+    # the reference's _CREEP_SPEED), each in its own way. Measured at 0.02 and 0.1: base peak
+    # 4.4e-9 and 2.0e-8, the storey's peaks 1.2e-8 and 6.2e-8, residual 6.1e-10 and 1.1e-9 m;
+    # 1e-6, 5e-6 and 2e-8 m allowed. The engine's slip leaving the hold at rest with friction
+    # at F_s instead of at v_hold: the base peak 5.2e-5 off at 0.1.
     rec = load_record(str(elcentro), duration=30.0)
     building = paper_sdof(0.5)
     ref = reference_response(building.M_f, building.K_f, building.C_f, building.base_mass,
-                             rec.acc, rec.dt, "FM3", 0.05, mu_s=0.03, v_s=0.1, delta=0.1, g=G,
+                             rec.acc, rec.dt, "FM3", 0.05, mu_s=0.03, v_s=0.1, delta=delta, g=G,
                              radius=2.0)
     res = simulate(building, rec.acc, rec.dt, FM3, radius=2.0, mu_d=0.05, mu_s=0.03, v_s=0.1,
-                   delta=0.1)
+                   delta=delta)
     assert res.peaks["anomalies"][0] == 0
     assert res.peaks["base_disp_max"][0] == pytest.approx(ref.base_disp_max, rel=1e-6)
     for name in ("top_disp_max", "top_acc_max", "drift_max"):
