@@ -62,7 +62,7 @@ RATIO_BOUNDS = {"FM2": FRICTION_BOUNDS["mu_ratio"], "FM3": Bound(0.0)}
 # 0.5 s is 2.1e-4 off the reference solver on El Centro's base peak, without anomalies (the
 # two part at a halt of 4 ms that the engine creeps through): refused rather than run to a
 # suspect answer. From 0.02, on all of El Centro, a rigid block, one-storey buildings of 0.5
-# and 2 s and the four-storey building, flat and on a pendulum, are within 1e-5 of it
+# and 2 s and the four-storey building, flat and on a pendulum, are within 4e-6 of it
 # (README, Engine); the ramp creep within 1.9e-10 of Radau.
 RISING_LAW_MIN_DELTA = 0.02
 # The friction parameters each model reads; the others are carried along but not checked.
