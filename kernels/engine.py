@@ -423,12 +423,14 @@ def simulate_kernel(
                         if theta > 0.0:
                             t_x = theta * tau
                             for _ in range(PEAK_NEWTON_STEPS):
-                                fac_x = modal_factors(nm, lam_c, t_x)
+                                fac_x = ti.Matrix.zero(ti.f64, nm, 8)
                                 if fm3_slip:
                                     # a ramp steep over a tiny segment (a halt under a rising
                                     # law) turns the plain factors' lost digits into a false
                                     # peak: 3e-6 m over 4e-7 s, seen with a trial collocation
                                     fac_x = accurate_factors(nm, lam_c, t_x)
+                                else:
+                                    fac_x = modal_factors(nm, lam_c, t_x)
                                 y_x, x_x, ub_x, vb_x = advance(n, nm, pend, V_c, beta_c, betag_c, floor, bi, m_t,
                                                                phase, fac_x, y, x, ub, vb, F, s1, s2, a0, sa, t_x)
                                 dF_x = s1 + 2.0 * s2 * t_x

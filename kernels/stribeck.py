@@ -56,12 +56,11 @@ RISING_FLOOR = -40.0
 @ti.func
 def rising_law(d: ti.f64, w: ti.f64, F_d: ti.f64, F_s: ti.f64, vs: ti.f64, dl: ti.f64):
     """Constantinou's law (F_s < F_d) in the log speed w = ln(|v| / v_s): the force F, its
-    slope dF/dw (times d) and the speed v. In w the law is a smooth step of width ~1 / delta
-    and the speed an exponential, so the speeds' residuals taken in log (rising_collocation)
-    have slopes of at most -1 and no kink at rest."""
+    slope dF/dw (times d) and the speed |v|. In w the law is a smooth step of width ~1 / delta
+    and the speed an exponential: no kink at rest, and no slope that is infinite there."""
     ud = ti.exp(dl * w)  # (|v| / v_s)^delta
     rise = (F_d - F_s) * ti.exp(-ud)
-    return d * (F_d - rise), rise * ud * dl, d * vs * ti.exp(w)
+    return d * (F_d - rise), rise * ud * dl, vs * ti.exp(w)
 
 
 @ti.func
@@ -83,9 +82,9 @@ def rising_collocation(Am: ti.f64, B1m: ti.f64, B2m: ti.f64, Ae: ti.f64, B1e: ti
     had not converged after 12 iterates (a rigid block under El Centro was 5.5e-3 off the
     reference solver). Converged when the speeds' misfit is what a force error of 1e-13 F_N
     would make, or when the steps in w fall below 1e-9 (round-off: a creep of 1e-18 m/s is
-    below what the affine speed resolves, and the misfit there stays near 1e-13). A point at the floor (rising_floor, friction F_s) whose
-    speed stays wrong-signed is a halt: even the least sliding friction would turn the base
-    round (slid = False)."""
+    below what the affine speed resolves, and the misfit there stays near 1e-13). A point at
+    the floor (rising_floor, friction F_s) whose speed stays wrong-signed is a halt: even the
+    least sliding friction would turn the base round (slid = False)."""
     floor = rising_floor(dl)
     s1, s2 = ramp(F0, F_mid, F_end, tau)
     w_mid = first_guess(d, F_mid, Am + B1m * s1 + B2m * s2, F_d, F_s, vs, dl)
@@ -94,14 +93,14 @@ def rising_collocation(Am: ti.f64, B1m: ti.f64, B2m: ti.f64, Ae: ti.f64, B1e: ti
         F_end = d * F_s
     past = False
     for _ in range(RISING_ITERATIONS):
-        F_mid, G_mid, v_mid = rising_law(d, w_mid, F_d, F_s, vs, dl)
-        G_end, v_end = 0.0, 0.0
+        F_mid, G_mid, V_mid = rising_law(d, w_mid, F_d, F_s, vs, dl)
+        G_end, V_end = 0.0, 0.0
         if halting == 0:
-            F_end, G_end, v_end = rising_law(d, w_end, F_d, F_s, vs, dl)
+            F_end, G_end, V_end = rising_law(d, w_end, F_d, F_s, vs, dl)
         s1, s2 = ramp(F0, F_mid, F_end, tau)
+        # the speeds in the sliding direction: affine (A) and the law's (V)
         A_mid = d * (Am + B1m * s1 + B2m * s2)
         A_end = d * (Ae + B1e * s1 + B2e * s2)
-        V_mid, V_end = d * v_mid, d * v_end
         misfit = ti.abs((A_mid - V_mid) / jm_m)
         if halting == 0:
             misfit += ti.abs((A_end - V_end) / je_e)
