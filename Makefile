@@ -20,8 +20,11 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)
 	$(BIN)/stickslip study examples/demo.toml --out reports/demo --resume
 
+# Two workers: the reference-solver tests are single-threaded Python (scipy's Radau) and take
+# half the suite; `make test WORKERS=0` runs it in one process.
+WORKERS ?= 2
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n $(WORKERS) --dist worksteal
 
 bench: $(STAMP)
 	$(BIN)/stickslip bench

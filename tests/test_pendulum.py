@@ -298,18 +298,20 @@ def test_engine_slides_fast_under_a_rising_law_with_delta_0_3_as_the_reference_s
     assert res.peaks["base_disp_max"][0] == pytest.approx(ref.base_disp_max, rel=1e-5)
 
 
-@pytest.mark.parametrize("delta", [0.02, 0.05, 0.1, 0.2, 0.3, 0.4, 0.5])
+@pytest.mark.parametrize("delta", [0.02, 0.1, 0.3, 0.5])
 def test_rising_law_on_a_rigid_block_follows_the_reference_solver_through_its_reversals(elcentro,
                                                                                         delta):
     # A rigid block (the lightest building) under all of El Centro, friction rising from 0.03
     # to 0.05 with v_s 0.1 m/s, at the default segments. After a reversal friction follows
     # |v|^delta, which the quadratic ramp follows only on segments over which the speed changes
     # little (RISING_SPEED_CHANGE). Measured against the reference solver: 6.5e-7, 6.4e-8,
-    # 2.9e-8, 1.6e-6, 2.5e-7, 3.4e-7 and 2.0e-7 from delta 0.02 to 0.5; 5e-6 allowed. Without
-    # that rule, at 0.3 to 0.5: 3.0e-3, 6.3e-4 and 7.9e-5, without anomalies. Without the
-    # engine's holding limit (holding_limit): 12 anomalies and 8.3e-3 off at delta 0.1, one
-    # anomaly at 0.2. With the collocation's Newton in (|v| / v_s)^delta instead of the log
-    # speed (rising_collocation): 5.5e-3 off at 0.02.
+    # 2.9e-8, 1.6e-6, 2.5e-7, 3.4e-7 and 2.0e-7 at delta 0.02, 0.05, 0.1, 0.2, 0.3, 0.4 and
+    # 0.5; 5e-6 allowed. The suite runs the four that catch the bugs below between them:
+    # the reference takes 30-60 s a delta, and all seven put the suite past its 15 min.
+    # Without that rule, at 0.3 to 0.5: 3.0e-3, 6.3e-4 and 7.9e-5, without anomalies.
+    # Without the engine's holding limit (holding_limit): 12 anomalies and 8.3e-3 off at
+    # delta 0.1, one anomaly at 0.2. With the collocation's Newton in (|v| / v_s)^delta
+    # instead of the log speed (rising_collocation): 5.5e-3 off at 0.02.
     rec = load_record(str(elcentro), duration=30.0)
     empty = np.zeros((0, 0))
     ref = reference_response(empty, empty, empty, 1000.0, rec.acc, rec.dt, "FM3", 0.05,
