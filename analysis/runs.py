@@ -57,14 +57,13 @@ class Bound:
 FRICTION_BOUNDS = {"mu_d": Bound(0.0), "mu_ratio": Bound(1.0, inclusive=True),
                    "v_s": Bound(0.0), "delta": Bound(0.0)}
 RATIO_BOUNDS = {"FM2": FRICTION_BOUNDS["mu_ratio"], "FM3": Bound(0.0)}
-# Friction rising with speed (FM3, mu_s < mu_d) with delta below this: after a slow breakaway
-# the base creeps far below round-off speed. At delta 0.01 the engine's one-storey building of
-# 0.5 s is 2.1e-4 off the reference solver on El Centro's base peak, without anomalies (the
-# two part at a halt of 4 ms that the engine creeps through): refused rather than run to a
-# suspect answer. From 0.02, on all of El Centro, a rigid block, one-storey buildings of 0.5
-# and 2 s and the four-storey building, flat and on a pendulum, are within 4e-6 of it
-# (README, Engine); the ramp creep within 1.9e-10 of Radau.
-RISING_LAW_MIN_DELTA = 0.02
+# Friction rising with speed (FM3, mu_s < mu_d) with delta below this is refused: the smallest
+# delta the engine is checked at. On all of El Centro a rigid block and one-storey buildings of
+# 0.5 and 2 s, flat and on a pendulum, are within 3.5e-6 of the reference solver from delta
+# 0.001 to 0.2, the four-storey building within 1.8e-6 at the deltas run (README, Engine); the ramp
+# creep within 1.9e-10 of Radau. (Refused below 0.02 until the slip segments were also halved
+# on the speed the ramp gives: at 0.01 the one-storey building of 0.5 s was 2.1e-4 off.)
+RISING_LAW_MIN_DELTA = 0.001
 # The friction parameters each model reads; the others are carried along but not checked.
 MODEL_PARAMETERS = {"fixed": (), "FM1": ("mu_d",), "FM2": ("mu_d", "mu_ratio"),
                     "FM3": ("mu_d", "mu_ratio", "v_s", "delta")}
@@ -148,8 +147,8 @@ class SimulationParams:
 def rising_law_refusal(delta: str) -> str:
     """delta: what is refused, e.g. 'delta = 0.3'."""
     return (f"{delta} with mu_s < mu_d (friction rising with speed) must be >= "
-            f"{RISING_LAW_MIN_DELTA:g}: below it the engine cannot follow the base's creep after a "
-            "slow breakaway; use a larger delta, or mu_s >= mu_d")
+            f"{RISING_LAW_MIN_DELTA:g}, the smallest the engine is checked at against the "
+            "reference solver; use a larger delta, or mu_s >= mu_d")
 
 
 def _record_and_channel(record: str, channel, where: Where) -> dict:

@@ -43,9 +43,11 @@ MIN_FRACTION = 1.0 / 64.0  # FM3: the shortest slip segment, as a fraction of a 
 RISING_MIN_FRACTION = 1.0 / 4096.0
 # and as the base speeds up from there (or slows to a halt) friction follows |v|^delta, which a
 # quadratic in time follows only while the speed changes little over the segment: a rising
-# law's slip segments (delta < 1) are halved until |ub''| tau <= RISING_SPEED_CHANGE |ub'|.
-# Without it a reversal on a rigid block (El Centro, delta 0.3) left the base speed 3e-4 m/s
-# off and its peak 3.0e-3 off the reference solver; with it 8.7e-7 (1.8e-8 at 0.5)
+# law's slip segments (delta < 1) are halved until |ub''| tau <= RISING_SPEED_CHANGE |ub'|
+# at the start, and then until the speed the ramp gives at the end is within that fraction of
+# the start's. Without the first a reversal on a rigid block (El Centro, delta 0.3) left the
+# base speed 3e-4 m/s off and its peak 3.0e-3 off the reference solver; with it 8.7e-7 (1.8e-8
+# at 0.5). Without the second the one-storey building of 0.5 s (delta 0.01) was 2.1e-4 off
 RISING_SPEED_CHANGE = 0.2
 REST_SPEED = 1e-9  # FM3: speeds below this fraction of v_s count as rest in `stiffness`
 # an extremum of the cubic Hermite interpolant over a segment of 0.02 s is within 1.3e-3 of
@@ -341,25 +343,40 @@ def simulate_kernel(
                     event = False
                     slid = True
                     creep = 0.0  # a wrong-signed base speed below this is round-off, not a halt
-                    if fm3_slip:
-                        # at low speed the Stribeck law is stiff: friction falls as the base
-                        # speeds up, at a rate |dF/dv| / m_b (the base mass takes a base force
-                        # first); segments are halved until that rate times tau is small, and
-                        # under a rising law with delta < 1 until the speed changes little
-                        while ((stiffness(d, vb, ab0, tau, F_d, F_s, vs, dl) > STIFFNESS_TAU * m_b
-                                or (fractional and ti.abs(ab0) * tau > RISING_SPEED_CHANGE * ti.abs(vb)))
-                               and tau > shortest):
+                    y1, x1, ub1, vb1 = y, x, ub, vb
+                    settled = False
+                    while not settled:
+                        settled = True
+                        if fm3_slip:
+                            # at low speed the Stribeck law is stiff: friction falls as the base
+                            # speeds up, at a rate |dF/dv| / m_b (the base mass takes a base force
+                            # first); segments are halved until that rate times tau is small, and
+                            # under a rising law with delta < 1 until the speed changes little
+                            while ((stiffness(d, vb, ab0, tau, F_d, F_s, vs, dl) > STIFFNESS_TAU * m_b
+                                    or (fractional and ti.abs(ab0) * tau > RISING_SPEED_CHANGE * ti.abs(vb)))
+                                   and tau > shortest):
+                                tau *= 0.5
+                                fac = accurate_factors(nm, lam_h, tau)
+                                fac_mid = accurate_factors(nm, lam_h, 0.5 * tau)
+                            p0 = floor_momentum(n, floor, bi, x)
+                            if rising:
+                                creep = creep_speed(vb, F, k_p, ub, p0, a0, tau, m_t)
+                            s1, s2, slid = stribeck_ramp(nm, pend, cv_h, beta_h, betag_h, fac_mid, fac, y,
+                                                         p0, vb, F, a0, sa, tau, m_t, d, F_d, F_s, vs, dl,
+                                                         F_N, 0, dF)
+                        y1, x1, ub1, vb1 = advance(n, nm, pend, V_h, beta_h, betag_h, floor, bi, m_t, phase, fac,
+                                                   y, x, ub, vb, F, s1, s2, a0, sa, tau)
+                        # and again, once the ramp is found, where the speed did change
+                        # much (RISING_SPEED_CHANGE): at delta 0.01 a slip at 1e-4 m/s,
+                        # barely slowing, got a ramp that halted it at the segment's end (a
+                        # spurious root: the law is nearly flat in the log speed), and the
+                        # halt search, finding none inside, put it at the start
+                        if (fractional and fm3_slip and slid and tau > shortest
+                                and ti.abs(vb1 - vb) > RISING_SPEED_CHANGE * ti.abs(vb)):
                             tau *= 0.5
                             fac = accurate_factors(nm, lam_h, tau)
                             fac_mid = accurate_factors(nm, lam_h, 0.5 * tau)
-                        p0 = floor_momentum(n, floor, bi, x)
-                        if rising:
-                            creep = creep_speed(vb, F, k_p, ub, p0, a0, tau, m_t)
-                        s1, s2, slid = stribeck_ramp(nm, pend, cv_h, beta_h, betag_h, fac_mid, fac, y,
-                                                     p0, vb, F, a0, sa, tau, m_t, d, F_d, F_s, vs, dl,
-                                                     F_N, 0, dF)
-                    y1, x1, ub1, vb1 = advance(n, nm, pend, V_h, beta_h, betag_h, floor, bi, m_t, phase, fac,
-                                               y, x, ub, vb, F, s1, s2, a0, sa, tau)
+                            settled = False
                     a1 = a0 + sa * tau
                     F_end = F + (s1 + s2 * tau) * tau
                     acc1, ab1 = rates(n, pend, acc_h, floor, bi, m_t, k_p, phase, x1, ub1, a1, F_end)

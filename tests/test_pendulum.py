@@ -322,28 +322,33 @@ def test_rising_law_on_a_rigid_block_follows_the_reference_solver_through_its_re
     assert res.peaks["base_disp_max"][0] == pytest.approx(ref.base_disp_max, rel=5e-6)
 
 
-@pytest.mark.parametrize("delta", [0.02, 0.1])
-def test_rising_law_at_small_delta_on_a_one_storey_pendulum_follows_the_reference_solver(
-        elcentro, delta):
-    # At the smallest delta run and study accept (runs.RISING_LAW_MIN_DELTA) and at 0.1, the
-    # paper's one-storey building of 0.5 s on a pendulum of R = 2 m under all of El Centro, as
-    # above. Both solvers hold a creep too slow to move the base (the engine's holding_limit,
-    # the reference's _CREEP_SPEED), each in its own way. Measured at 0.02 and 0.1: base peak
-    # 4.4e-9 and 2.0e-8, the storey's peaks 1.2e-8 and 6.2e-8, residual 6.1e-10 and 1.1e-9 m;
-    # 1e-6, 5e-6 and 2e-8 m allowed. The engine's slip leaving the hold at rest with friction
-    # at F_s instead of at v_hold: the base peak 5.2e-5 off at 0.1.
+@pytest.mark.parametrize("delta, radius, rel, rel_storey, residual", [
+    (0.001, 2.0, 5e-9, 3e-8, 1e-8), (0.01, math.inf, 5e-6, 5e-7, 5e-7),
+    (0.1, 2.0, 1e-7, 3e-7, 5e-9)], ids=["0.001-pendulum", "0.01-flat", "0.1-pendulum"])
+def test_rising_law_at_small_delta_on_a_one_storey_building_follows_the_reference_solver(
+        elcentro, delta, radius, rel, rel_storey, residual):
+    # The paper's one-storey building of 0.5 s under all of El Centro, as above: at the
+    # smallest delta run and study accept (runs.RISING_LAW_MIN_DELTA) on a pendulum of R = 2 m,
+    # at 0.01 on the flat slider and at 0.1 on the pendulum. Both solvers hold a creep too slow
+    # to move the base (the engine's holding_limit, the reference's _CREEP_SPEED), each in its
+    # own way. Measured: base peak 1.2e-9, 1.2e-6 and 2.0e-8, the storey's peaks 7.2e-9,
+    # 9.7e-8 and 6.4e-8, residual 3.1e-9, 1.2e-7 and 7.6e-10 m; allowed here a few times
+    # above. Slip segments not halved on the speed the ramp gives (RISING_SPEED_CHANGE): the
+    # flat slider's base peak 2.1e-4 off at 0.01. The slip leaving the hold at rest with
+    # friction at F_s instead of at v_hold: 5.2e-5 off at 0.1 on the pendulum.
     rec = load_record(str(elcentro), duration=30.0)
     building = paper_sdof(0.5)
     ref = reference_response(building.M_f, building.K_f, building.C_f, building.base_mass,
                              rec.acc, rec.dt, "FM3", 0.05, mu_s=0.03, v_s=0.1, delta=delta, g=G,
-                             radius=2.0)
-    res = simulate(building, rec.acc, rec.dt, FM3, radius=2.0, mu_d=0.05, mu_s=0.03, v_s=0.1,
+                             radius=radius)
+    res = simulate(building, rec.acc, rec.dt, FM3, radius=radius, mu_d=0.05, mu_s=0.03, v_s=0.1,
                    delta=delta)
     assert res.peaks["anomalies"][0] == 0
-    assert res.peaks["base_disp_max"][0] == pytest.approx(ref.base_disp_max, rel=1e-6)
+    assert res.peaks["base_disp_max"][0] == pytest.approx(ref.base_disp_max, rel=rel)
     for name in ("top_disp_max", "top_acc_max", "drift_max"):
-        assert res.peaks[name][0] == pytest.approx(getattr(ref, name), rel=5e-6), name
-    assert res.peaks["base_disp_residual"][0] == pytest.approx(ref.base_disp_residual, abs=2e-8)
+        assert res.peaks[name][0] == pytest.approx(getattr(ref, name), rel=rel_storey), name
+    assert res.peaks["base_disp_residual"][0] == pytest.approx(ref.base_disp_residual,
+                                                               abs=residual)
 
 
 RAMP = 0.5 * 0.01 * np.arange(301)  # ug'' = 0.5 t: breakaway at mu_s g / 0.5 = 0.98 s

@@ -43,10 +43,9 @@ def test_building_toml_keys(tmp_path):
     (["--isolator", "pendulum"], "--isolator: isolator = 'pendulum' needs a radius"),
     (["--isolator", "flat", "--radius", "2"], "radius = 2.0 is given with isolator = 'flat'"),
     (["--model", "FM2", "--mu-s", "0.03"], "--mu-s: mu_s = 0.03 must be >= mu_d = 0.05 for FM2"),
-    # a rising law below the smallest delta the engine follows (at delta 0.01 a one-storey
-    # building's base peak on El Centro is 2.1e-4 off the reference solver)
-    (["--model", "FM3", "--mu-s", "0.03", "--delta", "0.01"],
-     "--delta: delta = 0.01 with mu_s < mu_d (friction rising with speed) must be >= 0.02"),
+    # a rising law below the smallest delta the engine is checked at (runs.RISING_LAW_MIN_DELTA)
+    (["--model", "FM3", "--mu-s", "0.03", "--delta", "0.0005"],
+     "--delta: delta = 0.0005 with mu_s < mu_d (friction rising with speed) must be >= 0.001"),
 ])
 def test_bad_isolator_values_exit_2_naming_key_and_value(record, capsys, argv, message):
     assert cli(["run", "--record", record, "--building", "rigid-block", *argv]) == 2
@@ -163,18 +162,18 @@ def test_study_with_fm2_keeps_mu_s_above_mu_d(tmp_path):
 
 
 @pytest.mark.parametrize("ratio, delta, message", [
-    ("0.5", "0.01", "delta = 0.01 with mu_s < mu_d (friction rising with speed) must be >= 0.02"),
-    ('{ dist = "uniform", low = 0.5, high = 2.0 }', '{ dist = "uniform", low = 0.01, high = 1.0 }',
-     "[friction.delta]: delta (uniform(low=0.01, high=1)) down to 0.01 with mu_s < mu_d"),
+    ("0.5", "0.0005", "delta = 0.0005 with mu_s < mu_d (friction rising with speed) must be >= 0.001"),
+    ('{ dist = "uniform", low = 0.5, high = 2.0 }', '{ dist = "uniform", low = 0.0005, high = 1.0 }',
+     "[friction.delta]: delta (uniform(low=0.0005, high=1)) down to 0.0005 with mu_s < mu_d"),
 ])
 def test_study_refuses_a_rising_law_below_the_smallest_followed_delta(tmp_path, ratio, delta,
                                                                        message):
     text = STUDY.format(building="", ratio=ratio) + f"delta = {delta}\n"
     with pytest.raises(InputError, match=re.escape(message)):
         parse_study(text, tmp_path / "p.toml")
-    # either side of the rule runs: a decaying law at small delta, a rising one at 0.02
+    # either side of the rule runs: a decaying law at small delta, a rising one at 0.001
     parse_study(STUDY.format(building="", ratio="2.0") + f"delta = {delta}\n", tmp_path / "q.toml")
-    parse_study(STUDY.format(building="", ratio=ratio) + "delta = 0.02\n", tmp_path / "r.toml")
+    parse_study(STUDY.format(building="", ratio=ratio) + "delta = 0.001\n", tmp_path / "r.toml")
 
 
 def test_rerun_building_rides_the_pendulum_surface(tmp_path):
