@@ -343,15 +343,14 @@ def simulate_kernel(
                     event = False
                     slid = True
                     creep = 0.0  # a wrong-signed base speed below this is round-off, not a halt
-                    y1, x1, ub1, vb1 = y, x, ub, vb
-                    settled = False
-                    while not settled:
-                        settled = True
-                        if fm3_slip:
+                    if fm3_slip:
+                        settled = False
+                        while not settled:
                             # at low speed the Stribeck law is stiff: friction falls as the base
-                            # speeds up, at a rate |dF/dv| / m_b (the base mass takes a base force
-                            # first); segments are halved until that rate times tau is small, and
-                            # under a rising law with delta < 1 until the speed changes little
+                            # speeds up, at a rate |dF/dv| / m_b (the base mass takes a base
+                            # force first); segments are halved until that rate times tau is
+                            # small, and under a rising law with delta < 1 until the speed
+                            # changes little
                             while ((stiffness(d, vb, ab0, tau, F_d, F_s, vs, dl) > STIFFNESS_TAU * m_b
                                     or (fractional and ti.abs(ab0) * tau > RISING_SPEED_CHANGE * ti.abs(vb)))
                                    and tau > shortest):
@@ -361,22 +360,21 @@ def simulate_kernel(
                             p0 = floor_momentum(n, floor, bi, x)
                             if rising:
                                 creep = creep_speed(vb, F, k_p, ub, p0, a0, tau, m_t)
-                            s1, s2, slid = stribeck_ramp(nm, pend, cv_h, beta_h, betag_h, fac_mid, fac, y,
-                                                         p0, vb, F, a0, sa, tau, m_t, d, F_d, F_s, vs, dl,
-                                                         F_N, 0, dF)
-                        y1, x1, ub1, vb1 = advance(n, nm, pend, V_h, beta_h, betag_h, floor, bi, m_t, phase, fac,
-                                                   y, x, ub, vb, F, s1, s2, a0, sa, tau)
-                        # and again, once the ramp is found, where the speed did change
-                        # much (RISING_SPEED_CHANGE): at delta 0.01 a slip at 1e-4 m/s,
-                        # barely slowing, got a ramp that halted it at the segment's end (a
-                        # spurious root: the law is nearly flat in the log speed), and the
-                        # halt search, finding none inside, put it at the start
-                        if (fractional and fm3_slip and slid and tau > shortest
-                                and ti.abs(vb1 - vb) > RISING_SPEED_CHANGE * ti.abs(vb)):
-                            tau *= 0.5
-                            fac = accurate_factors(nm, lam_h, tau)
-                            fac_mid = accurate_factors(nm, lam_h, 0.5 * tau)
-                            settled = False
+                            s1, s2, slid, v_end = stribeck_ramp(nm, pend, cv_h, beta_h, betag_h, fac_mid,
+                                                                fac, y, p0, vb, F, a0, sa, tau, m_t, d,
+                                                                F_d, F_s, vs, dl, F_N, 0, dF)
+                            # and again on the speed the ramp gives at the end: at delta 0.01 a
+                            # slip at 1e-4 m/s, barely slowing, got a ramp that halted it there
+                            # (a spurious root: the law is nearly flat in the log speed), and
+                            # the halt search, finding none inside, put it at the start
+                            settled = not (fractional and slid and tau > shortest
+                                           and ti.abs(v_end - vb) > RISING_SPEED_CHANGE * ti.abs(vb))
+                            if not settled:
+                                tau *= 0.5
+                                fac = accurate_factors(nm, lam_h, tau)
+                                fac_mid = accurate_factors(nm, lam_h, 0.5 * tau)
+                    y1, x1, ub1, vb1 = advance(n, nm, pend, V_h, beta_h, betag_h, floor, bi, m_t, phase, fac,
+                                               y, x, ub, vb, F, s1, s2, a0, sa, tau)
                     a1 = a0 + sa * tau
                     F_end = F + (s1 + s2 * tau) * tau
                     acc1, ab1 = rates(n, pend, acc_h, floor, bi, m_t, k_p, phase, x1, ub1, a1, F_end)

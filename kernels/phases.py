@@ -175,9 +175,9 @@ def halt_ramp(n: ti.template(), nm: ti.template(), pend: ti.template(), lam_c: t
     s1, s2 = 0.0, 0.0
     if phase == SLIP and stribeck == 1:
         fac_mid = accurate_factors(nm, lam_c, 0.5 * t)
-        s1, s2, slid = stribeck_ramp(nm, pend, cv_c, beta_c, betag_c, fac_mid, fac, y0,
-                                     floor_momentum(n, floor, bi, x0), vb0, F0, a0, sa, t,
-                                     m_t, d, F_d, F_s, vs, dl, F_N, 1, 0.0)
+        s1, s2, slid, v_end = stribeck_ramp(nm, pend, cv_c, beta_c, betag_c, fac_mid, fac, y0,
+                                            floor_momentum(n, floor, bi, x0), vb0, F0, a0, sa,
+                                            t, m_t, d, F_d, F_s, vs, dl, F_N, 1, 0.0)
     return s1, s2
 
 

@@ -168,9 +168,9 @@ def stribeck_ramp(nm: ti.template(), pend: ti.template(), cv_c: ti.template(),
                   vb0: ti.f64, F0: ti.f64, a0: ti.f64, sa: ti.f64, tau: ti.f64, m_t: ti.f64,
                   d: ti.f64, F_d: ti.f64, F_s: ti.f64, vs: ti.f64, dl: ti.f64, F_N: ti.f64,
                   halting: ti.i32, dF_guess: ti.f64):
-    """(s1, s2, slid): the collocated friction ramp over a slip segment of length tau, from
-    a first guess of slope dF_guess. slid is False when the base would halt inside the
-    segment (an event for the caller). With halting = 1 the segment ends at the halt:
+    """(s1, s2, slid, v_end): the collocated friction ramp over a slip segment of length tau,
+    from a first guess of slope dF_guess, and the base speed it gives at the end. slid is
+    False when the base would halt inside the segment (an event for the caller). With halting = 1 the segment ends at the halt:
     F(tau) = d F_s. Under a rising law (F_s < F_d) Newton runs in the law's variable instead
     (rising_collocation)."""
     Am, B1m, B2m = speed_affine(nm, pend, fac_mid, cv_c, beta_c, betag_c, y0, p0, vb0, F0, a0, sa,
@@ -215,4 +215,4 @@ def stribeck_ramp(nm: ti.template(), pend: ti.template(), cv_c: ti.template(),
                 if ti.abs(R_mid) + ti.abs(R_end) < 1e-13 * F_N:
                     break
     s1, s2 = ramp(F0, F_mid, F_end, tau)
-    return s1, s2, slid
+    return s1, s2, slid, Ae + B1e * s1 + B2e * s2

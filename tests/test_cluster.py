@@ -197,12 +197,20 @@ def test_an_unreachable_scheduler_is_refused_within_10_s(tmp_path, study_file):
     with socket.socket() as s:  # a free port: nothing listens there once it is closed
         s.bind(("127.0.0.1", 0))
         address = f"tcp://127.0.0.1:{s.getsockname()[1]}"
+    # the same command refused at once (a missing study file) first: what starting it costs
+    # on this machine now (2.7 s alone; the whole refusal took 11.2 s once beside the suite)
+    started = time.perf_counter()
+    start = subprocess.run([sys.executable, "-m", "analysis.cli", "study", str(tmp_path / "no.toml"),
+                            "--out", str(tmp_path / "out")], env=_env(ROOT), capture_output=True,
+                           text=True, timeout=30)
+    startup = time.perf_counter() - started
+    assert start.returncode == 2, start.stderr
     started = time.perf_counter()
     done = subprocess.run([sys.executable, "-m", "analysis.cli", "study", str(study_file),
                            "--out", str(tmp_path / "out"), "--scheduler", address],
                           env=_env(ROOT), capture_output=True, text=True, timeout=30)
-    took = time.perf_counter() - started
-    assert done.returncode == 2 and took < 10, (done.returncode, took)
+    took = time.perf_counter() - started - startup
+    assert done.returncode == 2 and took < 7, (done.returncode, took, startup)
     assert len(done.stderr.strip().splitlines()) == 1 and address in done.stderr, done.stderr
     assert not (tmp_path / "out").exists()
 
