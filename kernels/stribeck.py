@@ -170,9 +170,9 @@ def stribeck_ramp(nm: ti.template(), pend: ti.template(), cv_c: ti.template(),
                   halting: ti.i32, dF_guess: ti.f64):
     """(s1, s2, slid, v_end): the collocated friction ramp over a slip segment of length tau,
     from a first guess of slope dF_guess, and the base speed it gives at the end. slid is
-    False when the base would halt inside the segment (an event for the caller). With halting = 1 the segment ends at the halt:
-    F(tau) = d F_s. Under a rising law (F_s < F_d) Newton runs in the law's variable instead
-    (rising_collocation)."""
+    False when the base would halt inside the segment (an event for the caller). With
+    halting = 1 the segment ends at the halt: F(tau) = d F_s. Under a rising law (F_s < F_d)
+    Newton runs in the law's variable instead (rising_collocation)."""
     Am, B1m, B2m = speed_affine(nm, pend, fac_mid, cv_c, beta_c, betag_c, y0, p0, vb0, F0, a0, sa,
                                 0.5 * tau, m_t)
     Ae, B1e, B2e = speed_affine(nm, pend, fac_end, cv_c, beta_c, betag_c, y0, p0, vb0, F0, a0, sa,
