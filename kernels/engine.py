@@ -344,19 +344,20 @@ def simulate_kernel(
                     slid = True
                     creep = 0.0  # a wrong-signed base speed below this is round-off, not a halt
                     if fm3_slip:
-                        settled = False
-                        while not settled:
+                        too_fast = False  # the last ramp's speed change (below)
+                        while True:
                             # at low speed the Stribeck law is stiff: friction falls as the base
                             # speeds up, at a rate |dF/dv| / m_b (the base mass takes a base
                             # force first); segments are halved until that rate times tau is
                             # small, and under a rising law with delta < 1 until the speed
                             # changes little
                             while ((stiffness(d, vb, ab0, tau, F_d, F_s, vs, dl) > STIFFNESS_TAU * m_b
-                                    or (fractional and ti.abs(ab0) * tau > RISING_SPEED_CHANGE * ti.abs(vb)))
-                                   and tau > shortest):
+                                    or (fractional and ti.abs(ab0) * tau > RISING_SPEED_CHANGE * ti.abs(vb))
+                                    or too_fast) and tau > shortest):
                                 tau *= 0.5
                                 fac = accurate_factors(nm, lam_h, tau)
                                 fac_mid = accurate_factors(nm, lam_h, 0.5 * tau)
+                                too_fast = False
                             p0 = floor_momentum(n, floor, bi, x)
                             if rising:
                                 creep = creep_speed(vb, F, k_p, ub, p0, a0, tau, m_t)
@@ -367,12 +368,10 @@ def simulate_kernel(
                             # slip at 1e-4 m/s, barely slowing, got a ramp that halted it there
                             # (a spurious root: the law is nearly flat in the log speed), and
                             # the halt search, finding none inside, put it at the start
-                            settled = not (fractional and slid and tau > shortest
-                                           and ti.abs(v_end - vb) > RISING_SPEED_CHANGE * ti.abs(vb))
-                            if not settled:
-                                tau *= 0.5
-                                fac = accurate_factors(nm, lam_h, tau)
-                                fac_mid = accurate_factors(nm, lam_h, 0.5 * tau)
+                            too_fast = (fractional and slid and tau > shortest
+                                        and ti.abs(v_end - vb) > RISING_SPEED_CHANGE * ti.abs(vb))
+                            if not too_fast:
+                                break
                     y1, x1, ub1, vb1 = advance(n, nm, pend, V_h, beta_h, betag_h, floor, bi, m_t, phase, fac,
                                                y, x, ub, vb, F, s1, s2, a0, sa, tau)
                     a1 = a0 + sa * tau
