@@ -68,9 +68,14 @@ def powers(n: ti.template(), floor: ti.template(), bi: ti.i32, C: ti.template(),
     P_d, dP_d = 0.0, 0.0
     for ib in range(ti.static(passes(n, n))):
         for i in ti.static(indices(ib, n, n)):
+            # through (C u')_i, C symmetric: P_d = u'^T C u', its rate 2 u''^T C u'. Summed
+            # term by term (one chain of n^2 products each) the energy balance cost the
+            # fixed-base building a tenth of its speed
+            Cv = 0.0
             for j in ti.static(range(n)):
-                P_d += x[n + i] * C[i, j] * x[n + j]
-                dP_d += 2.0 * x[n + i] * C[i, j] * acc[j]
+                Cv += C[i, j] * x[n + j]
+            P_d += x[n + i] * Cv
+            dP_d += 2.0 * acc[i] * Cv
     mom = m_t * vb + floor_momentum(n, floor, bi, x)
     dmom = m_t * ab + floor_moment(n, floor, bi, acc)
     P_f, dP_f = 0.0, 0.0
@@ -355,7 +360,7 @@ def simulate_kernel(
                                     or (fractional and ti.abs(ab0) * tau > RISING_SPEED_CHANGE * ti.abs(vb))
                                     or too_fast) and tau > shortest):
                                 tau *= 0.5
-                                fac = accurate_factors(nm, lam_h, tau)
+                                fac = fac_mid  # taken at the old half: this length, bit for bit
                                 fac_mid = accurate_factors(nm, lam_h, 0.5 * tau)
                                 too_fast = False
                             p0 = floor_momentum(n, floor, bi, x)

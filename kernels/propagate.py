@@ -68,9 +68,16 @@ def modal_factors(n: ti.template(), lam_c: ti.template(), tau: ti.f64):
     fac = ti.Matrix.zero(ti.f64, n, 8)
     for kb in range(ti.static(passes(n, n))):
         for k in ti.static(indices(kb, n, n)):
-            mag = ti.exp(lam_c[k, 0] * tau)
-            fac[k, 0], fac[k, 1] = mag * ti.cos(lam_c[k, 1] * tau), mag * ti.sin(lam_c[k, 1] * tau)
+            e = exponential(lam_c, k, tau)
+            fac[k, 0], fac[k, 1] = e[0], e[1]
     return integral_factors(n, lam_c, fac, tau)
+
+
+@ti.func
+def exponential(lam_c: ti.template(), k: ti.i32, tau: ti.f64):
+    """e^{lam tau} of mode k, (re, im)."""
+    mag = ti.exp(lam_c[k, 0] * tau)
+    return ti.Vector([mag * ti.cos(lam_c[k, 1] * tau), mag * ti.sin(lam_c[k, 1] * tau)])
 
 
 SERIES_MAX = 0.1  # |lam tau| below which accurate_factors sums E3's series
@@ -85,11 +92,13 @@ def accurate_factors(n: ti.template(), lam_c: ti.template(), tau: ti.f64):
     digits), which FM3's steep ramps over tiny steps (a slip that halts at once under a
     rising law) turn into wrong states. Where |lam tau| < SERIES_MAX:
     E3 = tau^3 sum_m (lam tau)^m / (m + 3)!, then E2 = tau^2 / 2 + lam E3,
-    E1 = tau + lam E2, e^{lam tau} = 1 + lam E1 (each a small correction, no cancellation)."""
-    fac = modal_factors(n, lam_c, tau)
+    E1 = tau + lam E2, e^{lam tau} = 1 + lam E1 (each a small correction, no cancellation),
+    and no exp, cos and sin are taken for that mode (on FM3's halved slip segments, most)."""
+    fac = ti.Matrix.zero(ti.f64, n, 8)
     for kb in range(ti.static(passes(n, n))):
         for k in ti.static(indices(kb, n, n)):
             lr, li = lam_c[k, 0], lam_c[k, 1]
+            row = ti.Vector.zero(ti.f64, 8)
             if ti.sqrt(lr * lr + li * li) * tau < SERIES_MAX:
                 zr, zi = lr * tau, li * tau
                 sr, si = INVERSE_FACTORIALS[SERIES_TERMS - 1], 0.0  # Horner, last term first
@@ -100,9 +109,23 @@ def accurate_factors(n: ti.template(), lam_c: ti.template(), tau: ti.f64):
                 e2 = cmul(lr, li, e3[0], e3[1]) + ti.Vector([0.5 * tau * tau, 0.0])
                 e1 = cmul(lr, li, e2[0], e2[1]) + ti.Vector([tau, 0.0])
                 e0 = cmul(lr, li, e1[0], e1[1]) + ti.Vector([1.0, 0.0])
-                fac[k, 0], fac[k, 1], fac[k, 2], fac[k, 3] = e0[0], e0[1], e1[0], e1[1]
-                fac[k, 4], fac[k, 5], fac[k, 6], fac[k, 7] = e2[0], e2[1], e3[0], e3[1]
+                row = ti.Vector([e0[0], e0[1], e1[0], e1[1], e2[0], e2[1], e3[0], e3[1]])
+            else:
+                e = exponential(lam_c, k, tau)
+                row = mode_integrals(lam_c, k, e[0], e[1], tau)
+            for c in ti.static(range(8)):
+                fac[k, c] = row[c]
     return fac
+
+
+@ti.func
+def mode_integrals(lam_c: ti.template(), k: ti.i32, er: ti.f64, ei: ti.f64, tau: ti.f64):
+    """Mode k's row of the factors (e^{lam tau}, E1, E2, E3) from its e^{lam tau} = er + i ei."""
+    ir, ii = lam_c[k, 2], lam_c[k, 3]
+    e1 = cmul(er - 1.0, ei, ir, ii)
+    e2 = cmul(e1[0] - tau, e1[1], ir, ii)
+    e3 = cmul(e2[0] - 0.5 * tau * tau, e2[1], ir, ii)
+    return ti.Vector([er, ei, e1[0], e1[1], e2[0], e2[1], e3[0], e3[1]])
 
 
 @ti.func
@@ -110,13 +133,9 @@ def integral_factors(n: ti.template(), lam_c: ti.template(), fac, tau: ti.f64):
     """E1, E2, E3 into fac from its e^{lam tau} (columns 0-1)."""
     for kb in range(ti.static(passes(n, n))):
         for k in ti.static(indices(kb, n, n)):
-            ir, ii = lam_c[k, 2], lam_c[k, 3]
-            e1 = cmul(fac[k, 0] - 1.0, fac[k, 1], ir, ii)
-            e2 = cmul(e1[0] - tau, e1[1], ir, ii)
-            e3 = cmul(e2[0] - 0.5 * tau * tau, e2[1], ir, ii)
-            fac[k, 2], fac[k, 3] = e1[0], e1[1]
-            fac[k, 4], fac[k, 5] = e2[0], e2[1]
-            fac[k, 6], fac[k, 7] = e3[0], e3[1]
+            row = mode_integrals(lam_c, k, fac[k, 0], fac[k, 1], tau)
+            for c in ti.static(range(2, 8)):
+                fac[k, c] = row[c]
     return fac
 
 
