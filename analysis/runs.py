@@ -23,7 +23,7 @@ import numpy as np
 import pandas as pd
 
 from kernels.batch import Batch, PackedRecords, PackedSystems, run_batch
-from kernels.engine import MAX_EVENTS_PER_SEGMENT
+from kernels.engine import CANDIDATES, MAX_EVENTS_PER_SEGMENT
 from kernels.friction import MODELS
 
 from .buildings import ISOLATORS, G, Building, engine_systems, family_member, load_building
@@ -320,12 +320,14 @@ def simulate(cases: list[SimulationParams], *, wheres: list[Where] | None = None
 
 
 def _warn_anomalies(anomalies: np.ndarray, launch: _Launch) -> None:
-    """The engine gives up on a segment after MAX_EVENTS_PER_SEGMENT events (chattering):
-    say so, the peaks of those runs are suspect."""
+    """The engine gives up on a segment after MAX_EVENTS_PER_SEGMENT events (chattering),
+    and on a peak inside a segment when CANDIDATES such segments are pending at once: say
+    so, the peaks of those runs are suspect."""
     bad = np.nonzero(anomalies)[0]
     if len(bad):
-        warnings.warn(f"{launch.building.name}: {len(bad)} simulation(s) hit the engine's limit "
-                      f"of {MAX_EVENTS_PER_SEGMENT} phase events in one segment (rows "
+        warnings.warn(f"{launch.building.name}: {len(bad)} simulation(s) hit one of the engine's "
+                      f"limits ({MAX_EVENTS_PER_SEGMENT} phase events in one segment, or "
+                      f"{CANDIDATES} segments with a peak inside to search at once; rows "
                       f"{', '.join(str(launch.rows[i] + 1) for i in bad[:10])}); their results "
                       "are suspect", RuntimeWarning, stacklevel=3)
 

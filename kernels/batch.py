@@ -6,7 +6,8 @@ from typing import Sequence
 
 import numpy as np
 
-from .engine import HISTORY, OUTPUTS, ensure_taichi, simulate_kernel
+from .engine import (CANDIDATES, HISTORY, OUTPUTS, candidate_width, ensure_taichi, refine_kernel,
+                     simulate_kernel)
 from .modal import PhaseSystems
 
 # Longest segment: one per step of a 0.02 s record (the motion in closed form, peaks inside a
@@ -144,9 +145,18 @@ def run_batch(systems: "PhaseSystems | Sequence[PhaseSystems] | PackedSystems",
     hist = np.zeros((max(len(history), 1), cap, 6 + 2 * nd))
     hist_len = np.zeros(max(len(history), 1), dtype=np.int32)
     out = np.zeros((n_sim, len(OUTPUTS)))
-    simulate_kernel(nd, nd + systems.isolator, systems.isolator, float(g), *systems.arrays,
+    nm = nd + systems.isolator
+    # segments whose peak inside is searched after the run (engine.refine_kernel); np.empty:
+    # the kernel writes every row it reads back
+    cand = np.empty((n_sim, CANDIDATES, candidate_width(nd, nm)))
+    cand_len = np.zeros(n_sim, dtype=np.int32)
+    arrays = batch.arrays()
+    simulate_kernel(nd, nm, systems.isolator, float(g), *systems.arrays,
                     records.acc, records.offset, records.length, records.dt, per_record, fm3_split,
-                    *batch.arrays(), slots, out, hist, hist_len)
+                    *arrays, slots, out, hist, hist_len, cand, cand_len)
+    m_b, m_t, k_p, A, b, lam, V, W, beta, beta_g, cv, floor, K, C = systems.arrays
+    refine_kernel(nd, nm, systems.isolator, m_t, k_p, A, b, lam, V, beta, beta_g, cv, floor,
+                  arrays[0], arrays[1], cand, cand_len, out)
     full = [sim for slot, sim in enumerate(history) if hist_len[slot] == cap]
     if full:
         raise RuntimeError(f"the history of simulation {full[0]} needs more than its {cap} rows")

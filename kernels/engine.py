@@ -55,6 +55,17 @@ REST_SPEED = 1e-9  # FM3: speeds below this fraction of v_s count as rest in `st
 PEAK_MARGIN = 5e-3
 PEAK_NEWTON_STEPS = 3  # at most, on a peak inside a segment
 PEAK_RTOL = 1e-10  # a peak inside a segment: relative error left by its search
+# the segments whose interpolant may raise a peak are kept, their start state in a row each,
+# and searched after the run (refine_kernel): inlined in the main loop, the search cost the
+# fixed-base building a fifth of its speed though it ran in one segment of 30. Rows: the
+# response, the interpolant's extremum (value, time), the segment's length and phase, then
+# ub, vb, F, s1, s2, a0, sa, the modal state y (re, im) and the physical state x
+CANDIDATES = 32  # rows per simulation; when full, the rows that cannot raise a peak are dropped
+CANDIDATE_HEAD = 12
+
+
+def candidate_width(n: int, nm: int) -> int:
+    return CANDIDATE_HEAD + 2 * nm + 2 * n
 CREEP_ROUNDOFF = 1e-13  # a rising law's slip: base speeds below this relative size are round-off
 CREEP_DRIFT = 1e-8  # a creep this slow moves the base 1e-8 of (F_s / m_t) h_s^2 a segment (holding_limit)
 
@@ -121,17 +132,51 @@ def responses(n: ti.template(), top_row: ti.template(), x, acc, ub: ti.f64, vb: 
 def segment_peak(peak: ti.f64, q0: ti.f64, dq0: ti.f64, q1: ti.f64, dq1: ti.f64, tau: ti.f64):
     """The running max |q| raised to the segment's end values, and theta in (0, 1): where the
     cubic Hermite interpolant of q and its rate at the ends has an interior extremum that may
-    raise it further (-1: none; the exact response is then searched near it). Cheap test first:
+    raise it further (-1: none; the exact response is then searched near it), and the
+    interpolant's value there. Cheap test first:
     an extremum of q between ends of opposite rates stays within about max(|q0|, |q1|) +
     (4/27) tau (|dq0| + |dq1|), so most segments cannot raise the peak; nor can an extremum
-    of the interpolant PEAK_MARGIN below it (the interpolant is closer than that)."""
+    of the interpolant PEAK_MARGIN below it (the interpolant is closer than that), nor a
+    segment whose extremum could raise it by less than the search's own PEAK_RTOL (a creep
+    or a hold under a rising law: thousands of segments a run, each within 1e-20 of it)."""
     peak = ti.max(peak, ti.max(ti.abs(q0), ti.abs(q1)))
-    theta = -1.0
-    if dq0 * dq1 < 0.0 and ti.max(ti.abs(q0), ti.abs(q1)) + 0.15 * tau * (ti.abs(dq0) + ti.abs(dq1)) > peak:
+    theta, value = -1.0, 0.0
+    bound = ti.max(ti.abs(q0), ti.abs(q1)) + 0.15 * tau * (ti.abs(dq0) + ti.abs(dq1))
+    if dq0 * dq1 < 0.0 and bound > (1.0 + PEAK_RTOL) * peak:
         theta, value = hermite_extremum(q0, dq0, q1, dq1, tau)
         if ti.abs(value) < (1.0 - PEAK_MARGIN) * peak:
             theta = -1.0
-    return peak, theta
+    return peak, theta, value
+
+
+@ti.func
+def keep_candidate(n: ti.template(), nm: ti.template(), cand: ti.template(), i: ti.i32, e: ti.i32,
+                   c: ti.i32, value: ti.f64, t_x: ti.f64, tau: ti.f64, phase: ti.i32, ub: ti.f64,
+                   vb: ti.f64, F: ti.f64, s1: ti.f64, s2: ti.f64, a0: ti.f64, sa: ti.f64, y, x):
+    """Row e of simulation i: a segment whose peak inside refine_kernel searches."""
+    head = ti.Vector([ti.cast(c, ti.f64), value, t_x, tau, ti.cast(phase, ti.f64), ub, vb, F, s1, s2,
+                      a0, sa])
+    for f in ti.static(range(CANDIDATE_HEAD)):
+        cand[i, e, f] = head[f]
+    for k in ti.static(range(nm)):
+        cand[i, e, CANDIDATE_HEAD + 2 * k] = y[k, 0]
+        cand[i, e, CANDIDATE_HEAD + 2 * k + 1] = y[k, 1]
+    for j in ti.static(range(2 * n)):
+        cand[i, e, CANDIDATE_HEAD + 2 * nm + j] = x[j]
+
+
+@ti.func
+def drop_candidates(cand: ti.template(), i: ti.i32, peak: ti.template(), count: ti.i32) -> ti.i32:
+    """Simulation i's rows left once those whose interpolant's extremum has fallen PEAK_MARGIN
+    below its response's running peak are dropped (they cannot raise it)."""
+    kept = 0
+    for e in range(count):
+        c = ti.cast(cand[i, e, 0], ti.i32)
+        if ti.abs(cand[i, e, 1]) >= (1.0 - PEAK_MARGIN) * peak[c]:
+            for f in range(cand.shape[2]):
+                cand[i, kept, f] = cand[i, e, f]
+            kept += 1
+    return kept
 
 
 @ti.func
@@ -244,7 +289,8 @@ def simulate_kernel(
         model: ti.types.ndarray(), mu_d: ti.types.ndarray(), mu_s: ti.types.ndarray(),
         v_s: ti.types.ndarray(), delta: ti.types.ndarray(), rec: ti.types.ndarray(),
         scale: ti.types.ndarray(), hist_slot: ti.types.ndarray(),
-        out: ti.types.ndarray(), hist: ti.types.ndarray(), hist_len: ti.types.ndarray()):
+        out: ti.types.ndarray(), hist: ti.types.ndarray(), hist_len: ti.types.ndarray(),
+        cand: ti.types.ndarray(), cand_len: ti.types.ndarray()):
     for i in range(model.shape[0]):
         mdl = model[i]
         bi = building[i]
@@ -306,6 +352,7 @@ def simulate_kernel(
         mom0, dmom0 = 0.0, 0.0  # momentum in the input power, and its rate
         q0, dq0 = ti.Vector.zero(ti.f64, n + 3), ti.Vector.zero(ti.f64, n + 3)
         P0, dP0 = ti.Vector.zero(ti.f64, 3), ti.Vector.zero(ti.f64, 3)
+        n_cand = 0  # segments kept for refine_kernel (cand[i, :n_cand])
         slot = hist_slot[i]
         row = 0
         if slot >= 0:
@@ -435,41 +482,18 @@ def simulate_kernel(
                     energy += 0.5 * tau * (P0 + P1) + tau * tau / 12.0 * (dP0 - dP1)
                     q1, dq1 = responses(n, top_row, x1, acc1, ub1, vb1)
                     for c in range(n + 3):
-                        peak[c], theta = segment_peak(peak[c], q0[c], dq0[c], q1[c], dq1[c], tau)
-                        # a peak inside the segment: the exact response (in closed form) near the
-                        # interpolant's extremum, Newton steps on its rate; each step's quadratic
-                        # extrapolation q - q'^2 / (2 q'') is the extremum's value to O(step^3)
+                        peak[c], theta, value = segment_peak(peak[c], q0[c], dq0[c], q1[c], dq1[c], tau)
+                        # a peak inside the segment: its start state is kept, and the exact
+                        # response searched after the run (refine_kernel)
                         if theta > 0.0:
-                            t_x = theta * tau
-                            for _ in range(PEAK_NEWTON_STEPS):
-                                fac_x = ti.Matrix.zero(ti.f64, nm, 8)
-                                if fm3_slip:
-                                    # a ramp steep over a tiny segment (a halt under a rising
-                                    # law) turns the plain factors' lost digits into a false
-                                    # peak: 3e-6 m over 4e-7 s, seen with a trial collocation
-                                    fac_x = accurate_factors(nm, lam_c, t_x)
-                                else:
-                                    fac_x = modal_factors(nm, lam_c, t_x)
-                                y_x, x_x, ub_x, vb_x = advance(n, nm, pend, V_c, beta_c, betag_c, floor, bi, m_t,
-                                                               phase, fac_x, y, x, ub, vb, F, s1, s2, a0, sa, t_x)
-                                dF_x = s1 + 2.0 * s2 * t_x
-                                acc_x, ab_x = rates(n, pend, acc_c, floor, bi, m_t, k_p, phase, x_x, ub_x,
-                                                    a0 + sa * t_x, F + (s1 + s2 * t_x) * t_x)
-                                q_x, dq_x = responses(n, top_row, x_x, acc_x, ub_x, vb_x)
-                                ddq = curvature(n, pend, top_row, acc_c, k_p, phase, c, x_x, acc_x, ab_x, vb_x,
-                                                sa, dF_x)
-                                peak[c] = ti.max(peak[c], ti.abs(q_x[c]))
-                                step = -dq_x[c] / ddq
-                                if not (ddq * q_x[c] < 0.0 and ti.abs(step) < 0.25 * tau):
-                                    break  # not a maximum of |q| near here
-                                value = ti.abs(q_x[c] + 0.5 * dq_x[c] * step)
-                                # its error, the cubic term: value (w step)^3 / 6 for a sinusoid
-                                # of frequency w = sqrt(|q'' / q|)
-                                error = ti.abs(ddq * step * step / value) ** 1.5 * value / 6.0
-                                if error < PEAK_RTOL * value or value + 10.0 * error < peak[c]:
-                                    peak[c] = ti.max(peak[c], value)
-                                    break  # found, or it cannot raise the peak
-                                t_x = ti.min(ti.max(t_x + step, 0.0), tau)
+                            if n_cand == cand.shape[1]:
+                                n_cand = drop_candidates(cand, i, peak, n_cand)
+                            if n_cand < cand.shape[1]:
+                                keep_candidate(n, nm, cand, i, n_cand, c, value, theta * tau, tau, phase, ub,
+                                               vb, F, s1, s2, a0, sa, y, x)
+                                n_cand += 1
+                            else:
+                                anomalies += 1
                     acc0, ab0, q0, dq0, P0, dP0, mom0, dmom0 = acc1, ab1, q1, dq1, P1, dP1, mom1, dmom1
                     cached = not event
                     if phase == SLIP:
@@ -554,6 +578,73 @@ def simulate_kernel(
         out[i, 10] = anomalies
         if slot >= 0:
             hist_len[slot] = row
+        cand_len[i] = n_cand
+
+
+@ti.kernel
+def refine_kernel(
+        n: ti.template(), nm: ti.template(), pend: ti.template(),
+        m_t_of: ti.types.ndarray(), k_p_of: ti.types.ndarray(), A: ti.types.ndarray(),
+        b: ti.types.ndarray(), lam: ti.types.ndarray(), V: ti.types.ndarray(),
+        beta: ti.types.ndarray(), beta_g: ti.types.ndarray(), cv: ti.types.ndarray(),
+        floor: ti.types.ndarray(), building: ti.types.ndarray(), model: ti.types.ndarray(),
+        cand: ti.types.ndarray(), cand_len: ti.types.ndarray(), out: ti.types.ndarray()):
+    """The peaks inside the segments simulate_kernel kept (cand, cand_len) raise out's: the
+    exact response (in closed form) near the interpolant's extremum, Newton steps on its
+    rate; each step's quadratic extrapolation q - q'^2 / (2 q'') is the extremum's value to
+    O(step^3). The storeys' drifts share out's drift_max."""
+    for i in range(model.shape[0]):
+        bi = building[i]
+        m_t, k_p = m_t_of[bi], k_p_of[bi]
+        top_row = ti.Vector.zero(ti.f64, 2 * n)
+        for j in range(2 * n):
+            top_row[j] = A[bi, STICK, 2 * n - 1, j]
+        for e in range(cand_len[i]):
+            c = ti.cast(cand[i, e, 0], ti.i32)
+            col = ti.min(c, 3)
+            t_x, tau = cand[i, e, 2], cand[i, e, 3]
+            phase = ti.cast(cand[i, e, 4], ti.i32)
+            ub, vb, F, s1, s2 = cand[i, e, 5], cand[i, e, 6], cand[i, e, 7], cand[i, e, 8], cand[i, e, 9]
+            a0, sa = cand[i, e, 10], cand[i, e, 11]
+            y = ti.Matrix.zero(ti.f64, nm, 2)
+            x = ti.Vector.zero(ti.f64, 2 * n)
+            for k in range(nm):
+                y[k, 0], y[k, 1] = cand[i, e, CANDIDATE_HEAD + 2 * k], cand[i, e, CANDIDATE_HEAD + 2 * k + 1]
+            for j in range(2 * n):
+                x[j] = cand[i, e, CANDIDATE_HEAD + 2 * nm + j]
+            fm3_slip = model[i] == FM3 and phase == SLIP
+            lam_c, V_c, beta_c, betag_c, cv_c, acc_c = load_phase(n, nm, pend, lam, V, beta, beta_g,
+                                                                  cv, A, b, bi, phase)
+            pk = out[i, col]
+            for _ in range(PEAK_NEWTON_STEPS):
+                fac_x = ti.Matrix.zero(ti.f64, nm, 8)
+                if fm3_slip:
+                    # a ramp steep over a tiny segment (a halt under a rising law) turns the
+                    # plain factors' lost digits into a false peak: 3e-6 m over 4e-7 s, seen
+                    # with a trial collocation
+                    fac_x = accurate_factors(nm, lam_c, t_x)
+                else:
+                    fac_x = modal_factors(nm, lam_c, t_x)
+                y_x, x_x, ub_x, vb_x = advance(n, nm, pend, V_c, beta_c, betag_c, floor, bi, m_t, phase,
+                                               fac_x, y, x, ub, vb, F, s1, s2, a0, sa, t_x)
+                dF_x = s1 + 2.0 * s2 * t_x
+                acc_x, ab_x = rates(n, pend, acc_c, floor, bi, m_t, k_p, phase, x_x, ub_x, a0 + sa * t_x,
+                                    F + (s1 + s2 * t_x) * t_x)
+                q_x, dq_x = responses(n, top_row, x_x, acc_x, ub_x, vb_x)
+                ddq = curvature(n, pend, top_row, acc_c, k_p, phase, c, x_x, acc_x, ab_x, vb_x, sa, dF_x)
+                pk = ti.max(pk, ti.abs(q_x[c]))
+                step = -dq_x[c] / ddq
+                if not (ddq * q_x[c] < 0.0 and ti.abs(step) < 0.25 * tau):
+                    break  # not a maximum of |q| near here
+                value = ti.abs(q_x[c] + 0.5 * dq_x[c] * step)
+                # its error, the cubic term: value (w step)^3 / 6 for a sinusoid of frequency
+                # w = sqrt(|q'' / q|)
+                error = ti.abs(ddq * step * step / value) ** 1.5 * value / 6.0
+                if error < PEAK_RTOL * value or value + 10.0 * error < pk:
+                    pk = ti.max(pk, value)
+                    break  # found, or it cannot raise the peak
+                t_x = ti.min(ti.max(t_x + step, 0.0), tau)
+            out[i, col] = pk
 
 
 def ensure_taichi(arch=None, threads: int | None = None) -> None:

@@ -9,6 +9,7 @@ import pytest
 from analysis.buildings import Building, G, paper_4story, paper_sdof, rigid_block
 from analysis.motions.records import load_record
 from analysis.reference import reference_response
+import kernels.batch
 from kernels.batch import Batch, PackedRecords, run_batch
 from kernels.engine import simulate_kernel
 from kernels.friction import FIXED, FM1, FM2, FM3
@@ -250,6 +251,25 @@ def test_one_batch_mixes_models_and_equals_separate_launches(elcentro30):
         alone = simulate(paper_4story(), rec.acc, rec.dt, m, mu_s=0.1)
         for name in PEAKS:
             assert together.peaks[name][i] == alone.peaks[name][0]
+
+
+def test_a_full_list_of_segments_to_search_is_an_anomaly_never_a_lower_peak(elcentro30, monkeypatch):
+    # simulate_kernel keeps the segments whose peak inside may raise a peak, CANDIDATES rows
+    # a simulation, for refine_kernel to search; when the rows are full it drops those that
+    # can no longer raise theirs, and a segment it still cannot keep counts as an anomaly.
+    # Measured on these runs: with 8 rows FM2 runs out (2 anomalies) and the other three give
+    # the peaks of 32 rows bit for bit; with 4 rows all four run out, their peaks up to 2.8e-3
+    # low; without the drops 8 rows would hold a sixth of the segments a run keeps (~50).
+    rec = elcentro30
+    models = [FM1, FM2, FM3, FIXED]
+    full = simulate(paper_4story(), rec.acc, rec.dt, models, mu_s=0.1)
+    monkeypatch.setattr(kernels.batch, "CANDIDATES", 8)
+    short = simulate(paper_4story(), rec.acc, rec.dt, models, mu_s=0.1)
+    assert np.all(full.peaks["anomalies"] == 0)
+    assert np.any(short.peaks["anomalies"] > 0)
+    for i in np.nonzero(short.peaks["anomalies"] == 0)[0]:
+        for name in PEAKS:
+            assert short.peaks[name][i] == full.peaks[name][i], (models[i], name)
 
 
 def test_buildings_are_data_one_kernel_per_storey_count():
