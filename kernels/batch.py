@@ -150,13 +150,14 @@ def run_batch(systems: "PhaseSystems | Sequence[PhaseSystems] | PackedSystems",
     # the kernel writes every row it reads back
     cand = np.empty((n_sim, CANDIDATES, candidate_width(nd, nm)))
     cand_len = np.zeros(n_sim, dtype=np.int32)
-    arrays = batch.arrays()
+    sims = batch.arrays()
     simulate_kernel(nd, nm, systems.isolator, float(g), *systems.arrays,
                     records.acc, records.offset, records.length, records.dt, per_record, fm3_split,
-                    *arrays, slots, out, hist, hist_len, cand, cand_len)
+                    *sims, slots, out, hist, hist_len, cand, cand_len)
     m_b, m_t, k_p, A, b, lam, V, W, beta, beta_g, cv, floor, K, C = systems.arrays
+    building, model = sims[:2]
     refine_kernel(nd, nm, systems.isolator, m_t, k_p, A, b, lam, V, beta, beta_g, cv, floor,
-                  arrays[0], arrays[1], cand, cand_len, out)
+                  building, model, cand, cand_len, out)
     full = [sim for slot, sim in enumerate(history) if hist_len[slot] == cap]
     if full:
         raise RuntimeError(f"the history of simulation {full[0]} needs more than its {cap} rows")

@@ -12,8 +12,9 @@ Under FM3 the friction force over a slip segment is a collocated quadratic in ti
 default), shortened where the Stribeck law is stiff (low speed); under FM1/FM2 it is constant
 and the whole response is exact.
 Peaks: the running maximum of each response at every segment end; where the cubic Hermite
-interpolant of its values and rates at the ends has an extremum that may raise it, Newton
-steps on the exact (closed-form) response find that extremum. Energies are integrated per
+interpolant of its values and rates at the ends has an extremum that may raise it, the
+segment is kept and, after the run, Newton steps on the exact (closed-form) response find
+that extremum (refine_kernel). Energies are integrated per
 segment with the endpoint-corrected trapezoid rule (fourth order).
 
 One launch runs buildings of one storey count and one isolator (the templates n, nm and
