@@ -23,6 +23,7 @@ simulation names its building (`building[i]`, an index into the systems' leading
 """
 import taichi as ti
 
+from . import frontend
 from .friction import FM3, breakaway_force, sliding_force, stribeck_force
 from .loops import indices, passes
 from .modal import SLIP, STICK
@@ -655,6 +656,7 @@ def ensure_taichi(arch=None, threads: int | None = None) -> None:
     from taichi.lang import impl
     if impl.get_runtime().prog is not None:
         return
+    frontend.install()
     cpu_threads = {"cpu_max_num_threads": threads} if threads else {}
     # Taichi's CFG and advanced optimisations are off: their passes grow fast with the
     # kernel's size (four storeys compile cold in 83 s with both, 29 s with the advanced one

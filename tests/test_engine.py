@@ -253,6 +253,32 @@ def test_one_batch_mixes_models_and_equals_separate_launches(elcentro30):
             assert together.peaks[name][i] == alone.peaks[name][0]
 
 
+def test_a_history_in_a_batch_is_its_simulations_own(elcentro30):
+    # the kernel runs a batch in launch_order (a shuffle): the history slots go with their
+    # simulations, as the outputs do
+    rec = elcentro30
+    models = [FM1, FM2, FM3, FIXED]
+    together = simulate(paper_4story(), rec.acc, rec.dt, models, mu_s=0.1, history=[2, 0])
+    for i in (2, 0):
+        alone = simulate(paper_4story(), rec.acc, rec.dt, models[i], mu_s=0.1, history=[0])
+        for column, values in alone.histories[0].items():
+            assert np.array_equal(together.histories[i][column], values), (models[i], column)
+
+
+def test_the_launch_order_spreads_every_stretch_of_a_batch_over_the_whole_launch():
+    # Taichi's CPU threads take contiguous shares of the kernel's loop: each half (or
+    # quarter) of the launch must hold its share of any stretch of the batch, or a record's
+    # costly simulations, which come together in a study, load one core. Binomial spread
+    # of a half's share of 400 simulations: sd 10; 40 allowed
+    order = kernels.batch.launch_order(4000)
+    assert np.array_equal(np.sort(order), np.arange(4000))
+    position = np.argsort(order)  # where each simulation of the batch runs
+    for start in range(0, 4000, 400):
+        stretch = position[start:start + 400]
+        assert abs(np.sum(stretch < 2000) - 200) < 40
+        assert abs(np.sum(stretch < 1000) - 100) < 40
+
+
 def test_a_full_list_of_segments_to_search_is_an_anomaly_never_a_lower_peak(elcentro30, monkeypatch):
     # simulate_kernel keeps the segments whose peak inside may raise a peak, CANDIDATES rows
     # a simulation, for refine_kernel to search; when the rows are full it drops those that
@@ -282,6 +308,38 @@ def test_buildings_are_data_one_kernel_per_storey_count():
     simulate(rigid_block(), acc, 0.01, FM1)  # N = 0 shares the one-storey kernel
     # at most one new kernel per storey count (4 and 1), whatever the buildings
     assert len(simulate_kernel._primal.compiled_kernels) - before <= 2
+
+
+def test_the_memoised_front_end_gives_taichi_s_own_source_excerpts(taichi, monkeypatch):
+    # kernels.frontend memoises the source excerpt Taichi formats for each node it transforms
+    # (for a compile error's message): building a kernel that inlines the same functions from
+    # several places and lines, every excerpt handed out equals the one Taichi formats for
+    # that node. A key without the node's columns fails (nodes on one line share the rest)
+    import taichi as ti
+    from taichi.lang.ast import ast_transformer_utils
+    from kernels import frontend
+    from kernels.propagate import hermite_extremum, modal_factors
+
+    checked = []
+
+    def both(ctx, node):
+        text = frontend.pos_info(ctx, node)
+        checked.append(text == frontend._taichi_pos_info(ctx, node))
+        return text
+
+    monkeypatch.setattr(ast_transformer_utils.ASTTransformerContext, "get_pos_info", both)
+
+    @ti.kernel
+    def excerpts(q: ti.types.ndarray(), out: ti.types.ndarray()):
+        for _ in range(1):
+            lc = ti.Matrix.zero(ti.f64, 2, 4)
+            lc[0, 0], lc[0, 1], lc[1, 0], lc[1, 1] = q[0], q[1], q[2], q[3]
+            f1, f2 = modal_factors(2, lc, q[0]), modal_factors(2, lc, q[1])
+            a, b = hermite_extremum(q[0], q[1], q[2], q[3], 0.1), hermite_extremum(q[3], q[2], q[1], q[0], 0.2)
+            out[0] = f1[0, 0] + f2[1, 1] + a[0] + b[1]
+
+    excerpts(np.array([-0.1, 2.0, 0.3, -0.5]), np.zeros(1))
+    assert len(checked) > 1000 and all(checked)
 
 
 # --- the event search's shifted modal factors ----------------------------------------------------
