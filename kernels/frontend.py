@@ -11,13 +11,13 @@ shorter too. Written against taichi 1.7.4 (pyproject pins it): its `_get_tree_an
 calls `getsourcefile` and `getsourcelines` by the names kernel_impl imports, and every node
 passes through `ASTTransformerContext.get_pos_info`.
 """
+import functools
+
 from taichi.lang import kernel_impl
 from taichi.lang.ast import ast_transformer_utils
 
 _taichi_pos_info = ast_transformer_utils.ASTTransformerContext.get_pos_info
 _pos_info: dict = {}
-_source_lines: dict = {}
-_source_files: dict = {}
 
 
 def pos_info(ctx, node) -> str:
@@ -35,19 +35,10 @@ def pos_info(ctx, node) -> str:
     return text
 
 
-def _memoised(table: dict, read):
-    def lookup(func):
-        if func not in table:
-            table[func] = read(func)
-        return table[func]
-    return lookup
-
-
 def install() -> None:
     """Memoise the front end's pure work (before the first kernel is built; idempotent)."""
     ast_transformer_utils.ASTTransformerContext.get_pos_info = pos_info
-    if not getattr(kernel_impl.getsourcelines, "memoised", False):
-        for name, table in (("getsourcelines", _source_lines), ("getsourcefile", _source_files)):
-            lookup = _memoised(table, getattr(kernel_impl, name))
-            lookup.memoised = True
-            setattr(kernel_impl, name, lookup)
+    for name in ("getsourcelines", "getsourcefile"):
+        read = getattr(kernel_impl, name)
+        if not hasattr(read, "cache_info"):  # not memoised yet
+            setattr(kernel_impl, name, functools.cache(read))
