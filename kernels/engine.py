@@ -52,6 +52,8 @@ RISING_MIN_FRACTION = 1.0 / 4096.0
 # at 0.5). Without the second the one-storey building of 0.5 s (delta 0.01) was 2.1e-4 off
 RISING_SPEED_CHANGE = 0.2
 REST_SPEED = 1e-9  # FM3: speeds below this fraction of v_s count as rest in `stiffness`
+CREEP_ROUNDOFF = 1e-13  # a rising law's slip: base speeds below this relative size are round-off
+CREEP_DRIFT = 1e-8  # a creep this slow moves the base 1e-8 of (F_s / m_t) h_s^2 a segment (holding_limit)
 # an extremum of the cubic Hermite interpolant over a segment of 0.02 s is within 1.3e-3 of
 # the true one (the old engine's peaks at that segment measured against the reference solver)
 PEAK_MARGIN = 5e-3
@@ -68,8 +70,6 @@ CANDIDATE_HEAD = 12
 
 def candidate_width(n: int, nm: int) -> int:
     return CANDIDATE_HEAD + 2 * nm + 2 * n
-CREEP_ROUNDOFF = 1e-13  # a rising law's slip: base speeds below this relative size are round-off
-CREEP_DRIFT = 1e-8  # a creep this slow moves the base 1e-8 of (F_s / m_t) h_s^2 a segment (holding_limit)
 
 
 @ti.func
