@@ -8,6 +8,7 @@ import numpy as np
 
 from .engine import (CANDIDATES, HISTORY, OUTPUTS, candidate_width, ensure_taichi, refine_kernel,
                      simulate_kernel)
+from .friction import FM3
 from .modal import PhaseSystems
 
 # Longest segment: one per step of a 0.02 s record (the motion in closed form, peaks inside a
@@ -125,10 +126,32 @@ def history_columns(n_storeys: int) -> list[str]:
             + [f"floor_acc_{i}" for i in floors])
 
 
+def _launch(systems: PackedSystems, records: PackedRecords, per_record: np.ndarray,
+            fm3_split: np.ndarray, stribeck: int, g: float, sims: tuple, slots: np.ndarray,
+            hist: np.ndarray, hist_len: np.ndarray) -> np.ndarray:
+    """One kernel launch (and its peak search) over simulations of one friction family:
+    their rows of the outputs."""
+    nd, nm = systems.n_dof, systems.n_dof + systems.isolator
+    out = np.zeros((len(slots), len(OUTPUTS)))
+    # segments whose peak inside is searched after the run (engine.refine_kernel); np.empty:
+    # the kernel writes every row it reads back
+    cand = np.empty((len(slots), CANDIDATES, candidate_width(nd, nm)))
+    cand_len = np.zeros(len(slots), dtype=np.int32)
+    simulate_kernel(nd, nm, systems.isolator, stribeck, float(g), *systems.arrays,
+                    records.acc, records.offset, records.length, records.dt, per_record, fm3_split,
+                    *sims, slots, out, hist, hist_len, cand, cand_len)
+    m_b, m_t, k_p, A, b, lam, V, W, beta, beta_g, cv, floor, K, C = systems.arrays
+    building, model = sims[:2]
+    refine_kernel(nd, nm, systems.isolator, m_t, k_p, A, b, lam, V, beta, beta_g, cv, floor,
+                  building, model, cand, cand_len, out)
+    return out
+
+
 def run_batch(systems: "PhaseSystems | Sequence[PhaseSystems] | PackedSystems",
               records: PackedRecords, batch: Batch, *, g: float = 9.81,
               substeps: int | None = None, history: Sequence[int] = ()) -> BatchResult:
-    """Run every simulation of the batch in one kernel launch.
+    """Run every simulation of the batch: one kernel launch per friction family (FM3, and
+    the Coulomb models).
 
     systems: one building, or several of one storey count and isolator (Batch.building
     indexes them). substeps: segments per record step for every record; None: substeps_for(dt).
@@ -155,22 +178,16 @@ def run_batch(systems: "PhaseSystems | Sequence[PhaseSystems] | PackedSystems",
     hist = np.zeros((max(len(history), 1), cap, 6 + 2 * nd))
     hist_len = np.zeros(max(len(history), 1), dtype=np.int32)
     out = np.zeros((n_sim, len(OUTPUTS)))
-    nm = nd + systems.isolator
-    # segments whose peak inside is searched after the run (engine.refine_kernel); np.empty:
-    # the kernel writes every row it reads back
-    cand = np.empty((n_sim, CANDIDATES, candidate_width(nd, nm)))
-    cand_len = np.zeros(n_sim, dtype=np.int32)
-    # the kernel takes the simulations in launch_order; out comes back in the batch's
+    sims = batch.arrays()
+    # the kernel takes the simulations in launch_order, each friction family in a launch of
+    # its own (engine.py: the Coulomb models run faster without FM3's code); out comes back
+    # in the batch's order
     order = launch_order(n_sim)
-    sims = tuple(a[order] for a in batch.arrays())
-    simulate_kernel(nd, nm, systems.isolator, float(g), *systems.arrays,
-                    records.acc, records.offset, records.length, records.dt, per_record, fm3_split,
-                    *sims, slots[order], out, hist, hist_len, cand, cand_len)
-    m_b, m_t, k_p, A, b, lam, V, W, beta, beta_g, cv, floor, K, C = systems.arrays
-    building, model = sims[:2]
-    refine_kernel(nd, nm, systems.isolator, m_t, k_p, A, b, lam, V, beta, beta_g, cv, floor,
-                  building, model, cand, cand_len, out)
-    out[order] = out.copy()
+    for stribeck in (0, 1):
+        part = order[(sims[1][order] == FM3) == bool(stribeck)]
+        if len(part):
+            out[part] = _launch(systems, records, per_record, fm3_split, stribeck, g,
+                                tuple(a[part] for a in sims), slots[part], hist, hist_len)
     full = [sim for slot, sim in enumerate(history) if hist_len[slot] == cap]
     if full:
         raise RuntimeError(f"the history of simulation {full[0]} needs more than its {cap} rows")

@@ -18,8 +18,12 @@ that extremum (refine_kernel). Energies are integrated per
 segment with the endpoint-corrected trapezoid rule (fourth order).
 
 One launch runs buildings of one storey count and one isolator (the templates n, nm and
-pend: a flat slider, pend = 0, or a friction pendulum, pend = 1, kernels/modal.py); each
-simulation names its building (`building[i]`, an index into the systems' leading axis).
+pend: a flat slider, pend = 0, or a friction pendulum, pend = 1, kernels/modal.py) under one
+family of friction laws (the template stribeck: 1 for FM3, 0 for the Coulomb models FIXED, FM1
+and FM2); each simulation names its building (`building[i]`, an index into the systems'
+leading axis). FM3's slip segments take most of the loop's code: compiled into the Coulomb
+models' kernel (a run-time branch) they cost FM1 13 % of its speed and the fixed-base building
+a fifth (kernels/batch.py launches each family on its own).
 """
 import taichi as ti
 
@@ -27,8 +31,8 @@ from . import frontend
 from .friction import FM3, breakaway_force, sliding_force, stribeck_force
 from .loops import indices, passes
 from .modal import SLIP, STICK
-from .phases import (advance, event_g, floor_moment, floor_momentum, holding_force, locate_event,
-                     phase_signal, phase_signal_value, rates)
+from .phases import (advance, event_g, floor_moment, floor_momentum, holding_force, largest_rate,
+                     locate_event, phase_signal, phase_signal_value, rates)
 from .propagate import accurate_factors, hermite_extremum, load_phase, modal, modal_factors
 from .stribeck import stribeck_ramp
 
@@ -280,7 +284,7 @@ def phase_factors(nm: ti.template(), fac_phases: ti.template(), p: ti.i32):
 
 @ti.kernel
 def simulate_kernel(
-        n: ti.template(), nm: ti.template(), pend: ti.template(), g: ti.f64,
+        n: ti.template(), nm: ti.template(), pend: ti.template(), stribeck: ti.template(), g: ti.f64,
         m_b_of: ti.types.ndarray(), m_t_of: ti.types.ndarray(), k_p_of: ti.types.ndarray(),
         A: ti.types.ndarray(), b: ti.types.ndarray(), lam: ti.types.ndarray(),
         V: ti.types.ndarray(), W: ti.types.ndarray(), beta: ti.types.ndarray(),
@@ -298,7 +302,6 @@ def simulate_kernel(
         mdl = model[i]
         bi = building[i]
         m_b, m_t, k_p = m_b_of[bi], m_t_of[bi], k_p_of[bi]
-        stribeck = 1 if mdl == FM3 else 0
         F_N = m_t * g
         F_d = mu_d[i] * F_N
         F_s = breakaway_force(mdl, mu_d[i], mu_s[i], F_N)
@@ -342,6 +345,7 @@ def simulate_kernel(
         lam_c, V_c, beta_c, betag_c, cv_c, acc_c = load_phase(n, nm, pend, lam, V, beta, beta_g, cv,
                                                               A, b, bi, phase)
         fac_h, fac_s, fac_s2 = phase_factors(nm, fac_phases, phase)
+        lam_max = largest_rate(nm, lam_c)
         y = ti.Matrix.zero(ti.f64, nm, 2)
         x = ti.Vector.zero(ti.f64, 2 * n)
         ub, vb, d, F = 0.0, 0.0, 0.0, 0.0  # F: friction force (in stick: the holding force)
@@ -441,7 +445,7 @@ def simulate_kernel(
                     if phase == STICK:
                         d = 1.0 if sig1 > 0.0 else -1.0
                     g1 = event_g(phase, sig1, d, F_hold)
-                    hi, x_hi, ub_hi, vb_hi, F_hi = tau, x1, ub1, vb1, F_end
+                    hi, sig_hi, dsig_hi = tau, sig1, dsig1
                     event = g1 > creep or (phase == SLIP and (g1 >= creep or not slid))
                     # (not in a slip that starts here from rest: under FM3 its initial
                     # acceleration is zero and its sign only round-off)
@@ -462,13 +466,17 @@ def simulate_kernel(
                                        d_in, F_hold) >= creep:
                                 event = True
                                 d = d_in
-                                hi, x_hi, ub_hi, vb_hi = t_in, x_in, ub_in, vb_in
-                                F_hi = F + (s1 + s2 * t_in) * t_in
+                                hi = t_in
+                                a_in = a0 + sa * t_in
+                                acc_in, ab_in = rates(n, pend, acc_c, floor, bi, m_t, k_p, phase, x_in, ub_in,
+                                                      a_in, F + (s1 + s2 * t_in) * t_in)
+                                sig_hi, dsig_hi = phase_signal(n, pend, floor, bi, m_b, k_p, phase, x_in, acc_in,
+                                                               ub_in, vb_in, ab_in, a_in, sa)
                     if event:
                         tau, y1, x1, ub1, vb1, s1, s2 = locate_event(
                             n, nm, pend, lam_c, V_c, beta_c, betag_c, cv_c, acc_c, floor, bi, m_b, m_t, k_p,
-                            phase, stribeck, y, x, ub, vb, F, a0, sa, d, F_d, F_s, F_hold, vs, dl, F_N, hi,
-                            x_hi, ub_hi, vb_hi, F_hi)
+                            phase, stribeck, y, x, ub, vb, F, a0, sa, d, F_d, F_s, F_hold, vs, dl, F_N,
+                            lam_max, sig0, dsig0, hi, sig_hi, dsig_hi)
                         a1 = a0 + sa * tau
                         F_end = F + (s1 + s2 * tau) * tau
                         acc1, ab1 = rates(n, pend, acc_c, floor, bi, m_t, k_p, phase, x1, ub1, a1, F_end)
@@ -530,6 +538,7 @@ def simulate_kernel(
                             lam_c, V_c, beta_c, betag_c, cv_c, acc_c = load_phase(
                                 n, nm, pend, lam, V, beta, beta_g, cv, A, b, bi, phase)
                             fac_h, fac_s, fac_s2 = phase_factors(nm, fac_phases, phase)
+                            lam_max = largest_rate(nm, lam_c)
                         if phase == SLIP:
                             F = sliding_force(mdl, d, 0.0, F_d, F_s, vs, dl)
                             dF = 0.0

@@ -182,26 +182,32 @@ def halt_ramp(n: ti.template(), nm: ti.template(), pend: ti.template(), lam_c: t
 
 
 @ti.func
+def largest_rate(nm: ti.template(), lam_c: ti.template()) -> ti.f64:
+    """The largest |lam| of a phase's modes."""
+    lam_max = 0.0
+    for k in ti.static(range(nm)):
+        lam_max = ti.max(lam_max, ti.sqrt(lam_c[k, 0] ** 2 + lam_c[k, 1] ** 2))
+    return lam_max
+
+
+@ti.func
 def locate_event(n: ti.template(), nm: ti.template(), pend: ti.template(), lam_c: ti.template(),
                  V_c: ti.template(), beta_c: ti.template(), betag_c: ti.template(),
                  cv_c: ti.template(), acc_c: ti.template(), floor: ti.template(), bi: ti.i32,
                  m_b: ti.f64, m_t: ti.f64, k_p: ti.f64, phase: ti.i32, stribeck: ti.i32, y0, x0,
                  ub0: ti.f64, vb0: ti.f64, F0: ti.f64, a0: ti.f64, sa: ti.f64, d: ti.f64,
                  F_d: ti.f64, F_s: ti.f64, F_hold: ti.f64, vs: ti.f64, dl: ti.f64, F_N: ti.f64,
-                 hi: ti.f64, x1,
-                 ub1: ti.f64, vb1: ti.f64, F1: ti.f64):
-    """The event time in (0, hi], given g(hi) >= 0 at the trial end state (x1, ub1, vb1, F1),
-    and the state there (y, x, ub, vb) with the friction ramp (s1, s2) that led to it:
-    Newton steps from a cubic Hermite guess, safeguarded by the bracket (Numerical Recipes'
-    rtsafe: bisect where Newton would leave it or converges slowly).
-    A slip that has just begun has g(0) = 0: bisection finds where the base is seen moving."""
+                 lam_max: ti.f64, q0: ti.f64, dq0: ti.f64, hi: ti.f64, q1: ti.f64, dq1: ti.f64):
+    """The event time in (0, hi], given the phase signal q and its rate at the start (q0,
+    dq0) and at hi (q1, dq1), where g(hi) >= 0, and the state there (y, x, ub, vb) with the
+    friction ramp (s1, s2) that led to it: Newton steps from a cubic Hermite guess,
+    safeguarded by the bracket (Numerical Recipes' rtsafe: bisect where Newton would leave it
+    or converges slowly). lam_max: the phase's largest |lam| (how far factors_near may shift
+    the factors). A slip that has just begun has g(0) = 0: bisection finds where the base is
+    seen moving."""
     sigma = d  # g = sigma q - offset
     if phase == SLIP:
         sigma = -d
-    acc0, ab0 = rates(n, pend, acc_c, floor, bi, m_t, k_p, phase, x0, ub0, a0, F0)
-    acc1, ab1 = rates(n, pend, acc_c, floor, bi, m_t, k_p, phase, x1, ub1, a0 + sa * hi, F1)
-    q0, dq0 = phase_signal(n, pend, floor, bi, m_b, k_p, phase, x0, acc0, ub0, vb0, ab0, a0, sa)
-    q1, dq1 = phase_signal(n, pend, floor, bi, m_b, k_p, phase, x1, acc1, ub1, vb1, ab1, a0 + sa * hi, sa)
     g0 = event_g(phase, q0, d, F_hold)
     y_t, x_t, ub_t, vb_t = y0, x0, ub0, vb0
     s1, s2 = 0.0, 0.0
@@ -224,9 +230,6 @@ def locate_event(n: ti.template(), nm: ti.template(), pend: ti.template(), lam_c
     have_lo = g0 < 0.0
     step = hi
     step_old = hi
-    lam_max = 0.0  # the largest |lam|: how far factors_near may shift the factors
-    for k in range(nm):
-        lam_max = ti.max(lam_max, ti.sqrt(lam_c[k, 0] ** 2 + lam_c[k, 1] ** 2))
     fac = ti.Matrix.zero(ti.f64, nm, 8)
     t_fac = -1.0  # where fac was taken (none yet)
     for it in range(100):
