@@ -28,7 +28,7 @@ def stribeck_force(d: ti.f64, v: ti.f64, F_d: ti.f64, F_s: ti.f64, v_s: ti.f64, 
     if delta != 1.0:
         zd = ti.pow(z, delta)
     decay = (F_s - F_d) * ti.exp(-zd)
-    return d * (F_d + decay), -decay * delta * zd / ti.max(z, 1e-300) / v_s
+    return d * (F_d + decay), -decay * delta * zd / (ti.max(z, 1e-300) * v_s)
 
 
 @ti.func

@@ -18,9 +18,12 @@ RISING_ITERATIONS = 24  # a rising law's collocation (rising_collocation)
 
 
 @ti.func
-def ramp(F0: ti.f64, F_mid: ti.f64, F_end: ti.f64, tau: ti.f64):
-    """(s1, s2) of the quadratic through F0, F_mid at tau / 2 and F_end at tau."""
-    return (4.0 * F_mid - 3.0 * F0 - F_end) / tau, 2.0 * (F0 - 2.0 * F_mid + F_end) / (tau * tau)
+def ramp(F0: ti.f64, F_mid: ti.f64, F_end: ti.f64, inv_tau: ti.f64):
+    """(s1, s2) of the quadratic through F0, F_mid at tau / 2 and F_end at tau (inv_tau =
+    1 / tau: the collocation's Newton iterates call it with one tau, and a division costs
+    them as much as the rest of the ramp)."""
+    return ((4.0 * F_mid - 3.0 * F0 - F_end) * inv_tau,
+            2.0 * (F0 - 2.0 * F_mid + F_end) * (inv_tau * inv_tau))
 
 
 @ti.func
@@ -86,7 +89,8 @@ def rising_collocation(Am: ti.f64, B1m: ti.f64, B2m: ti.f64, Ae: ti.f64, B1e: ti
     the floor (rising_floor, friction F_s) whose speed stays wrong-signed is a halt: even the
     least sliding friction would turn the base round (slid = False)."""
     floor = rising_floor(dl)
-    s1, s2 = ramp(F0, F_mid, F_end, tau)
+    inv_tau = 1.0 / tau
+    s1, s2 = ramp(F0, F_mid, F_end, inv_tau)
     w_mid = first_guess(d, F_mid, Am + B1m * s1 + B2m * s2, F_d, F_s, vs, dl)
     w_end = first_guess(d, F_end, Ae + B1e * s1 + B2e * s2, F_d, F_s, vs, dl)
     if halting == 1:
@@ -97,7 +101,7 @@ def rising_collocation(Am: ti.f64, B1m: ti.f64, B2m: ti.f64, Ae: ti.f64, B1e: ti
         G_end, V_end = 0.0, 0.0
         if halting == 0:
             F_end, G_end, V_end = rising_law(d, w_end, F_d, F_s, vs, dl)
-        s1, s2 = ramp(F0, F_mid, F_end, tau)
+        s1, s2 = ramp(F0, F_mid, F_end, inv_tau)
         # the speeds in the sliding direction: affine (A) and the law's (V)
         A_mid = d * (Am + B1m * s1 + B2m * s2)
         A_end = d * (Ae + B1e * s1 + B2e * s2)
@@ -178,8 +182,9 @@ def stribeck_ramp(nm: ti.template(), pend: ti.template(), cv_c: ti.template(),
     Ae, B1e, B2e = speed_affine(nm, pend, fac_end, cv_c, beta_c, betag_c, y0, p0, vb0, F0, a0, sa,
                                 tau, m_t)
     # d(speed)/d(F_mid), d(speed)/d(F_end) through (s1, s2)
-    jm_m, jm_e = (4.0 * B1m - 4.0 * B2m / tau) / tau, (-B1m + 2.0 * B2m / tau) / tau
-    je_m, je_e = (4.0 * B1e - 4.0 * B2e / tau) / tau, (-B1e + 2.0 * B2e / tau) / tau
+    inv_tau = 1.0 / tau
+    jm_m, jm_e = (4.0 * B1m - 4.0 * B2m * inv_tau) * inv_tau, (-B1m + 2.0 * B2m * inv_tau) * inv_tau
+    je_m, je_e = (4.0 * B1e - 4.0 * B2e * inv_tau) * inv_tau, (-B1e + 2.0 * B2e * inv_tau) * inv_tau
     F_mid, F_end = F0 + 0.5 * dF_guess * tau, F0 + dF_guess * tau
     slid = True
     if F_s < F_d:  # Constantinou's law: friction rises with speed from F_s at rest
@@ -190,7 +195,7 @@ def stribeck_ramp(nm: ti.template(), pend: ti.template(), cv_c: ti.template(),
         if halting == 1:
             F_end = d * F_s
         for _ in range(NEWTON_ITERATIONS):
-            s1, s2 = ramp(F0, F_mid, F_end, tau)
+            s1, s2 = ramp(F0, F_mid, F_end, inv_tau)
             v_mid = Am + B1m * s1 + B2m * s2
             v_end = Ae + B1e * s1 + B2e * s2
             if d * v_mid <= 0.0 or (halting == 0 and d * v_end <= 0.0):
@@ -209,10 +214,10 @@ def stribeck_ramp(nm: ti.template(), pend: ti.template(), cv_c: ti.template(),
                 law_end, k_end = stribeck_force(d, v_end, F_d, F_s, vs, dl)
                 R_end = F_end - law_end
                 J12, J21, J22 = -k_mid * jm_e, -k_end * je_m, 1.0 - k_end * je_e
-                det = J11 * J22 - J12 * J21
-                F_mid -= (R_mid * J22 - R_end * J12) / det
-                F_end -= (J11 * R_end - J21 * R_mid) / det
+                inv_det = 1.0 / (J11 * J22 - J12 * J21)
+                F_mid -= (R_mid * J22 - R_end * J12) * inv_det
+                F_end -= (J11 * R_end - J21 * R_mid) * inv_det
                 if ti.abs(R_mid) + ti.abs(R_end) < 1e-13 * F_N:
                     break
-    s1, s2 = ramp(F0, F_mid, F_end, tau)
+    s1, s2 = ramp(F0, F_mid, F_end, inv_tau)
     return s1, s2, slid, Ae + B1e * s1 + B2e * s2
