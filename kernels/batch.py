@@ -8,7 +8,7 @@ import numpy as np
 
 from .engine import (CANDIDATES, HISTORY, OUTPUTS, candidate_width, ensure_taichi, refine_kernel,
                      simulate_kernel)
-from .friction import FM3
+from .friction import COULOMB, DECAYING, FM3, RISING
 from .modal import PhaseSystems
 
 # Longest segment: one per step of a 0.02 s record (the motion in closed form, peaks inside a
@@ -126,8 +126,17 @@ def history_columns(n_storeys: int) -> list[str]:
             + [f"floor_acc_{i}" for i in floors])
 
 
+def friction_family(systems: PackedSystems, sims: tuple, g: float) -> np.ndarray:
+    """Each simulation's friction family (kernels/friction.py): FM3 rises where F_s < F_d,
+    with the kernel's own products (F = mu m_t g), so that both sides agree to the bit."""
+    building, model, mu_d, mu_s = sims[:4]
+    F_N = systems.arrays[1][building] * g
+    fm3 = model == FM3
+    return np.where(fm3, np.where(mu_s * F_N < mu_d * F_N, RISING, DECAYING), COULOMB)
+
+
 def _launch(systems: PackedSystems, records: PackedRecords, per_record: np.ndarray,
-            fm3_split: np.ndarray, stribeck: int, g: float, sims: tuple, slots: np.ndarray,
+            fm3_split: np.ndarray, family: int, g: float, sims: tuple, slots: np.ndarray,
             hist: np.ndarray, hist_len: np.ndarray) -> np.ndarray:
     """One kernel launch (and its peak search) over simulations of one friction family:
     their rows of the outputs."""
@@ -137,7 +146,7 @@ def _launch(systems: PackedSystems, records: PackedRecords, per_record: np.ndarr
     # the kernel writes every row it reads back
     cand = np.empty((len(slots), CANDIDATES, candidate_width(nd, nm)))
     cand_len = np.zeros(len(slots), dtype=np.int32)
-    simulate_kernel(nd, nm, systems.isolator, stribeck, float(g), *systems.arrays,
+    simulate_kernel(nd, nm, systems.isolator, family, float(g), *systems.arrays,
                     records.acc, records.offset, records.length, records.dt, per_record, fm3_split,
                     *sims, slots, out, hist, hist_len, cand, cand_len)
     m_b, m_t, k_p, A, b, lam, V, W, beta, beta_g, cv, floor, K, C = systems.arrays
@@ -180,13 +189,15 @@ def run_batch(systems: "PhaseSystems | Sequence[PhaseSystems] | PackedSystems",
     out = np.zeros((n_sim, len(OUTPUTS)))
     sims = batch.arrays()
     # the kernel takes the simulations in launch_order, each friction family in a launch of
-    # its own (engine.py: the Coulomb models run faster without FM3's code); out comes back
-    # in the batch's order
+    # its own (engine.py: the Coulomb models run faster without FM3's code, and FM3's
+    # decaying law compiles faster without the rising law's); out comes back in the batch's
+    # order
     order = launch_order(n_sim)
-    for stribeck in (0, 1):
-        part = order[(sims[1][order] == FM3) == bool(stribeck)]
+    family = friction_family(systems, sims, g)[order]
+    for fam in (COULOMB, DECAYING, RISING):
+        part = order[family == fam]
         if len(part):
-            out[part] = _launch(systems, records, per_record, fm3_split, stribeck, g,
+            out[part] = _launch(systems, records, per_record, fm3_split, fam, g,
                                 tuple(a[part] for a in sims), slots[part], hist, hist_len)
     full = [sim for slot, sim in enumerate(history) if hist_len[slot] == cap]
     if full:

@@ -19,16 +19,17 @@ segment with the endpoint-corrected trapezoid rule (fourth order).
 
 One launch runs buildings of one storey count and one isolator (the templates n, nm and
 pend: a flat slider, pend = 0, or a friction pendulum, pend = 1, kernels/modal.py) under one
-family of friction laws (the template stribeck: 1 for FM3, 0 for the Coulomb models FIXED, FM1
-and FM2); each simulation names its building (`building[i]`, an index into the systems'
+family of friction laws (the template family, kernels/friction.py: COULOMB, DECAYING or
+RISING); each simulation names its building (`building[i]`, an index into the systems'
 leading axis). FM3's slip segments take most of the loop's code: compiled into the Coulomb
 models' kernel (a run-time branch) they cost FM1 13 % of its speed and the fixed-base building
-a fifth (kernels/batch.py launches each family on its own).
+a fifth; a rising law's collocation and creep take a third of the FM3 kernel's compile time
+(kernels/batch.py launches each family on its own).
 """
 import taichi as ti
 
 from . import frontend
-from .friction import FM3, breakaway_force, sliding_force, stribeck_force
+from .friction import COULOMB, FM3, RISING, breakaway_force, sliding_force, stribeck_force
 from .loops import indices, passes
 from .modal import SLIP, STICK
 from .phases import (advance, event_g, floor_moment, floor_momentum, holding_force, largest_rate,
@@ -284,7 +285,7 @@ def phase_factors(nm: ti.template(), fac_phases: ti.template(), p: ti.i32):
 
 @ti.kernel
 def simulate_kernel(
-        n: ti.template(), nm: ti.template(), pend: ti.template(), stribeck: ti.template(), g: ti.f64,
+        n: ti.template(), nm: ti.template(), pend: ti.template(), family: ti.template(), g: ti.f64,
         m_b_of: ti.types.ndarray(), m_t_of: ti.types.ndarray(), k_p_of: ti.types.ndarray(),
         A: ti.types.ndarray(), b: ti.types.ndarray(), lam: ti.types.ndarray(),
         V: ti.types.ndarray(), W: ti.types.ndarray(), beta: ti.types.ndarray(),
@@ -312,7 +313,8 @@ def simulate_kernel(
         substeps = rec_substeps[r]
         h = dt / substeps
         h_s = h / rec_split[r]  # FM3's slip segments: its collocation needs them shorter
-        rising = stribeck == 1 and F_s < F_d  # Constantinou's law: friction rising with speed
+        stribeck = ti.static(0 if family == COULOMB else 1)
+        rising = ti.static(family == RISING)  # Constantinou's law: friction rising with speed
         fractional = rising and dl < 1.0  # friction rises as a fractional power of the speed
         v_hold, F_hold = holding_limit(fractional, F_d, F_s, vs, dl, m_t, h_s)
         shortest = MIN_FRACTION * h_s
@@ -420,7 +422,7 @@ def simulate_kernel(
                             p0 = floor_momentum(n, floor, bi, x)
                             if rising:
                                 creep = creep_speed(vb, F, k_p, ub, p0, a0, tau, m_t)
-                            s1, s2, slid, v_end = stribeck_ramp(nm, pend, cv_h, beta_h, betag_h, fac_mid,
+                            s1, s2, slid, v_end = stribeck_ramp(nm, pend, rising, cv_h, beta_h, betag_h, fac_mid,
                                                                 fac, y, p0, vb, F, a0, sa, tau, m_t, d,
                                                                 F_d, F_s, vs, dl, F_N, 0, dF)
                             # and again on the speed the ramp gives at the end: at delta 0.01 a
@@ -475,7 +477,7 @@ def simulate_kernel(
                     if event:
                         tau, y1, x1, ub1, vb1, s1, s2 = locate_event(
                             n, nm, pend, lam_c, V_c, beta_c, betag_c, cv_c, acc_c, floor, bi, m_b, m_t, k_p,
-                            phase, stribeck, y, x, ub, vb, F, a0, sa, d, F_d, F_s, F_hold, vs, dl, F_N,
+                            phase, family, y, x, ub, vb, F, a0, sa, d, F_d, F_s, F_hold, vs, dl, F_N,
                             lam_max, sig0, dsig0, hi, sig_hi, dsig_hi)
                         a1 = a0 + sa * tau
                         F_end = F + (s1 + s2 * tau) * tau

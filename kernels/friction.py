@@ -7,6 +7,10 @@ import taichi as ti
 
 FIXED, FM1, FM2, FM3 = 0, 1, 2, 3
 MODELS = {"fixed": FIXED, "FM1": FM1, "FM2": FM2, "FM3": FM3}
+# the friction families, each compiled into a kernel of its own (kernels/engine.py): COULOMB
+# (FIXED, FM1, FM2: constant friction in slip), DECAYING (FM3 with F_s >= F_d: the paper's
+# Stribeck decay) and RISING (FM3 with F_s < F_d: Constantinou's law, rising with speed)
+COULOMB, DECAYING, RISING = 0, 1, 2
 
 
 @ti.func

@@ -15,6 +15,7 @@ in stick g = d F_req - F_s (breakaway in direction d), in slip g = -d ub' (the b
 import taichi as ti
 
 from .loops import indices, passes
+from .friction import COULOMB, RISING
 from .modal import SLIP, STICK
 from .propagate import (SHIFT_MAX, accurate_factors, factors_near, ground_forcing, modal_advance,
                         modal_factors, physical)
@@ -167,15 +168,15 @@ def hermite_root(g0: ti.f64, dg0: ti.f64, g1: ti.f64, dg1: ti.f64, tau: ti.f64) 
 @ti.func
 def halt_ramp(n: ti.template(), nm: ti.template(), pend: ti.template(), lam_c: ti.template(),
               beta_c: ti.template(), betag_c: ti.template(), cv_c: ti.template(),
-              floor: ti.template(), bi: ti.i32, m_t: ti.f64, phase: ti.i32, stribeck: ti.i32, fac,
+              floor: ti.template(), bi: ti.i32, m_t: ti.f64, phase: ti.i32, family: ti.template(), fac,
               y0, x0, vb0: ti.f64, F0: ti.f64, a0: ti.f64, sa: ti.f64, t: ti.f64, d: ti.f64,
               F_d: ti.f64, F_s: ti.f64, vs: ti.f64, dl: ti.f64, F_N: ti.f64):
     """Friction ramp (s1, s2) of a slip that halts after t: constant under FM1/FM2; under FM3
     collocated with F(t) = d F_s (kernels/stribeck.py)."""
     s1, s2 = 0.0, 0.0
-    if phase == SLIP and stribeck == 1:
+    if phase == SLIP and family != COULOMB:
         fac_mid = accurate_factors(nm, lam_c, 0.5 * t)
-        s1, s2, slid, v_end = stribeck_ramp(nm, pend, cv_c, beta_c, betag_c, fac_mid, fac, y0,
+        s1, s2, slid, v_end = stribeck_ramp(nm, pend, family == RISING, cv_c, beta_c, betag_c, fac_mid, fac, y0,
                                             floor_momentum(n, floor, bi, x0), vb0, F0, a0, sa,
                                             t, m_t, d, F_d, F_s, vs, dl, F_N, 1, 0.0)
     return s1, s2
@@ -194,7 +195,7 @@ def largest_rate(nm: ti.template(), lam_c: ti.template()) -> ti.f64:
 def locate_event(n: ti.template(), nm: ti.template(), pend: ti.template(), lam_c: ti.template(),
                  V_c: ti.template(), beta_c: ti.template(), betag_c: ti.template(),
                  cv_c: ti.template(), acc_c: ti.template(), floor: ti.template(), bi: ti.i32,
-                 m_b: ti.f64, m_t: ti.f64, k_p: ti.f64, phase: ti.i32, stribeck: ti.i32, y0, x0,
+                 m_b: ti.f64, m_t: ti.f64, k_p: ti.f64, phase: ti.i32, family: ti.template(), y0, x0,
                  ub0: ti.f64, vb0: ti.f64, F0: ti.f64, a0: ti.f64, sa: ti.f64, d: ti.f64,
                  F_d: ti.f64, F_s: ti.f64, F_hold: ti.f64, vs: ti.f64, dl: ti.f64, F_N: ti.f64,
                  lam_max: ti.f64, q0: ti.f64, dq0: ti.f64, hi: ti.f64, q1: ti.f64, dq1: ti.f64):
@@ -212,14 +213,14 @@ def locate_event(n: ti.template(), nm: ti.template(), pend: ti.template(), lam_c
     y_t, x_t, ub_t, vb_t = y0, x0, ub0, vb0
     s1, s2 = 0.0, 0.0
     t = hermite_root(g0, sigma * dq0, event_g(phase, q1, d, F_hold), sigma * dq1, hi)
-    if phase == SLIP and stribeck == 1 and F_s < F_d:
+    if phase == SLIP and family == RISING:
         # a rising law's trial ramp flags a halt where the true motion halts, sticks for a
         # moment and breaks away the same way inside the segment, so the base may be moving
         # again at hi: bring hi in until the base is past its halt there
         for _ in range(60):
             fac = accurate_factors(nm, lam_c, hi)
             s1, s2 = halt_ramp(n, nm, pend, lam_c, beta_c, betag_c, cv_c, floor, bi, m_t, phase,
-                               stribeck, fac, y0, x0, vb0, F0, a0, sa, hi, d, F_d, F_s, vs, dl, F_N)
+                               family, fac, y0, x0, vb0, F0, a0, sa, hi, d, F_d, F_s, vs, dl, F_N)
             y_t, x_t, ub_t, vb_t = advance(n, nm, pend, V_c, beta_c, betag_c, floor, bi, m_t, phase,
                                            fac, y0, x0, ub0, vb0, F0, s1, s2, a0, sa, hi)
             if event_g(phase, vb_t, d, F_s) >= 0.0:
@@ -235,14 +236,14 @@ def locate_event(n: ti.template(), nm: ti.template(), pend: ti.template(), lam_c
     for it in range(100):
         # (not under FM3: the creep after a slow breakaway under a rising law is decided
         # at round-off, and these factors round differently)
-        if stribeck == 0 and t_fac >= 0.0 and lam_max * ti.abs(t - t_fac) < SHIFT_MAX:
+        if family == COULOMB and t_fac >= 0.0 and lam_max * ti.abs(t - t_fac) < SHIFT_MAX:
             fac = factors_near(nm, lam_c, fac, t_fac, t)
-        elif stribeck == 1:  # FM3's ramps may be steep over the short steps near a halt
+        elif family != COULOMB:  # FM3's ramps may be steep over the short steps near a halt
             fac = accurate_factors(nm, lam_c, t)
         else:
             fac = modal_factors(nm, lam_c, t)
         t_fac = t
-        s1, s2 = halt_ramp(n, nm, pend, lam_c, beta_c, betag_c, cv_c, floor, bi, m_t, phase, stribeck, fac,
+        s1, s2 = halt_ramp(n, nm, pend, lam_c, beta_c, betag_c, cv_c, floor, bi, m_t, phase, family, fac,
                            y0, x0, vb0, F0, a0, sa, t, d, F_d, F_s, vs, dl, F_N)
         y_t, x_t, ub_t, vb_t = advance(n, nm, pend, V_c, beta_c, betag_c, floor, bi, m_t, phase, fac,
                                        y0, x0, ub0, vb0, F0, s1, s2, a0, sa, t)

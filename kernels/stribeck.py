@@ -167,7 +167,7 @@ def first_guess(d: ti.f64, F: ti.f64, v: ti.f64, F_d: ti.f64, F_s: ti.f64, vs: t
 
 
 @ti.func
-def stribeck_ramp(nm: ti.template(), pend: ti.template(), cv_c: ti.template(),
+def stribeck_ramp(nm: ti.template(), pend: ti.template(), rising: ti.template(), cv_c: ti.template(),
                   beta_c: ti.template(), betag_c: ti.template(), fac_mid, fac_end, y0, p0: ti.f64,
                   vb0: ti.f64, F0: ti.f64, a0: ti.f64, sa: ti.f64, tau: ti.f64, m_t: ti.f64,
                   d: ti.f64, F_d: ti.f64, F_s: ti.f64, vs: ti.f64, dl: ti.f64, F_N: ti.f64,
@@ -175,8 +175,9 @@ def stribeck_ramp(nm: ti.template(), pend: ti.template(), cv_c: ti.template(),
     """(s1, s2, slid, v_end): the collocated friction ramp over a slip segment of length tau,
     from a first guess of slope dF_guess, and the base speed it gives at the end. slid is
     False when the base would halt inside the segment (an event for the caller). With
-    halting = 1 the segment ends at the halt: F(tau) = d F_s. Under a rising law (F_s < F_d)
-    Newton runs in the law's variable instead (rising_collocation)."""
+    halting = 1 the segment ends at the halt: F(tau) = d F_s. Under a rising law (F_s < F_d:
+    the template rising, the kernel's friction family) Newton runs in the law's variable
+    instead (rising_collocation)."""
     Am, B1m, B2m = speed_affine(nm, pend, fac_mid, cv_c, beta_c, betag_c, y0, p0, vb0, F0, a0, sa,
                                 0.5 * tau, m_t)
     Ae, B1e, B2e = speed_affine(nm, pend, fac_end, cv_c, beta_c, betag_c, y0, p0, vb0, F0, a0, sa,
@@ -187,7 +188,7 @@ def stribeck_ramp(nm: ti.template(), pend: ti.template(), cv_c: ti.template(),
     je_m, je_e = (4.0 * B1e - 4.0 * B2e * inv_tau) * inv_tau, (-B1e + 2.0 * B2e * inv_tau) * inv_tau
     F_mid, F_end = F0 + 0.5 * dF_guess * tau, F0 + dF_guess * tau
     slid = True
-    if F_s < F_d:  # Constantinou's law: friction rises with speed from F_s at rest
+    if ti.static(rising):  # Constantinou's law (F_s < F_d): friction rises with speed from F_s at rest
         F_mid, F_end, slid = rising_collocation(Am, B1m, B2m, Ae, B1e, B2e, jm_m, jm_e, je_m, je_e,
                                                 F0, F_mid, F_end, tau, d, F_d, F_s, vs, dl, F_N,
                                                 halting)

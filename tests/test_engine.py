@@ -243,12 +243,17 @@ def test_table_1_of_the_paper_within_1_percent(elcentro30):
 
 # --- batching and compilation ---------------------------------------------------------------------
 
+# a batch of every friction family: Coulomb (FM1, FM2, FIXED), FM3 decaying (mu_s > mu_d) and
+# FM3 rising (mu_s < mu_d), each run by a kernel of its own (kernels/engine.py)
+MIXED = [(FM1, 0.1), (FM2, 0.1), (FM3, 0.1), (FIXED, 0.1), (FM3, 0.04)]
+
+
 def test_one_batch_mixes_models_and_equals_separate_launches(elcentro30):
     rec = elcentro30
-    models = [FM1, FM2, FM3, FIXED]
-    together = simulate(paper_4story(), rec.acc, rec.dt, models, mu_s=0.1)
-    for i, m in enumerate(models):
-        alone = simulate(paper_4story(), rec.acc, rec.dt, m, mu_s=0.1)
+    models, mu_s = zip(*MIXED)
+    together = simulate(paper_4story(), rec.acc, rec.dt, list(models), mu_s=np.array(mu_s))
+    for i, (m, s) in enumerate(MIXED):
+        alone = simulate(paper_4story(), rec.acc, rec.dt, m, mu_s=s)
         for name in PEAKS:
             assert together.peaks[name][i] == alone.peaks[name][0]
 
@@ -257,10 +262,11 @@ def test_a_history_in_a_batch_is_its_simulations_own(elcentro30):
     # the kernel runs a batch in launch_order (a shuffle): the history slots go with their
     # simulations, as the outputs do
     rec = elcentro30
-    models = [FM1, FM2, FM3, FIXED]
-    together = simulate(paper_4story(), rec.acc, rec.dt, models, mu_s=0.1, history=[2, 0])
-    for i in (2, 0):
-        alone = simulate(paper_4story(), rec.acc, rec.dt, models[i], mu_s=0.1, history=[0])
+    models, mu_s = zip(*MIXED)
+    together = simulate(paper_4story(), rec.acc, rec.dt, list(models), mu_s=np.array(mu_s),
+                        history=[4, 2, 0])
+    for i in (4, 2, 0):
+        alone = simulate(paper_4story(), rec.acc, rec.dt, models[i], mu_s=mu_s[i], history=[0])
         for column, values in alone.histories[0].items():
             assert np.array_equal(together.histories[i][column], values), (models[i], column)
 
@@ -430,3 +436,13 @@ def test_accurate_factors_keep_full_precision_on_tiny_steps(taichi):
                         worst_plain = max(worst_plain, err)
     assert worst <= 1e-13
     assert worst_plain > 1e-6  # the cancellation accurate_factors is there for
+
+
+def test_fm3_without_stiction_is_coulomb_friction(elcentro30):
+    # F_s = F_d: the Stribeck decay has no amplitude, so FM3 is FM1 (eq. 3), though it runs
+    # in FM3's decaying-law kernel with its collocated ramps. (The rising law's kernel takes
+    # F_s < F_d only: its collocation divides by F_d - F_s.) Measured: 1.8e-11 at most
+    rec = elcentro30
+    both = simulate(paper_4story(), rec.acc, rec.dt, [FM1, FM3], mu_d=0.05, mu_s=0.05)
+    for name in PEAKS:
+        assert both.peaks[name][1] == pytest.approx(both.peaks[name][0], rel=1e-10), name
