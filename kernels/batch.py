@@ -159,8 +159,8 @@ def _launch(systems: PackedSystems, records: PackedRecords, per_record: np.ndarr
 def run_batch(systems: "PhaseSystems | Sequence[PhaseSystems] | PackedSystems",
               records: PackedRecords, batch: Batch, *, g: float = 9.81,
               substeps: int | None = None, history: Sequence[int] = ()) -> BatchResult:
-    """Run every simulation of the batch: one kernel launch per friction family (FM3, and
-    the Coulomb models).
+    """Run every simulation of the batch: one kernel launch per friction family (the Coulomb
+    models, FM3's decaying law, FM3's rising law: kernels/friction.py).
 
     systems: one building, or several of one storey count and isolator (Batch.building
     indexes them). substeps: segments per record step for every record; None: substeps_for(dt).

@@ -22,8 +22,8 @@ pend: a flat slider, pend = 0, or a friction pendulum, pend = 1, kernels/modal.p
 family of friction laws (the template family, kernels/friction.py: COULOMB, DECAYING or
 RISING); each simulation names its building (`building[i]`, an index into the systems'
 leading axis). FM3's slip segments take most of the loop's code: compiled into the Coulomb
-models' kernel (a run-time branch) they cost FM1 13 % of its speed and the fixed-base building
-a fifth; a rising law's collocation and creep take a third of the FM3 kernel's compile time
+models' kernel (a run-time branch) they cost FM1 and FM2 13-14 % of their speed and the
+fixed-base building 17 %; a rising law's collocation and creep take a third of the FM3 kernel's compile time
 (kernels/batch.py launches each family on its own).
 """
 import taichi as ti
@@ -422,9 +422,9 @@ def simulate_kernel(
                             p0 = floor_momentum(n, floor, bi, x)
                             if rising:
                                 creep = creep_speed(vb, F, k_p, ub, p0, a0, tau, m_t)
-                            s1, s2, slid, v_end = stribeck_ramp(nm, pend, rising, cv_h, beta_h, betag_h, fac_mid,
-                                                                fac, y, p0, vb, F, a0, sa, tau, m_t, d,
-                                                                F_d, F_s, vs, dl, F_N, 0, dF)
+                            s1, s2, slid, v_end = stribeck_ramp(nm, pend, rising, cv_h, beta_h, betag_h,
+                                                                fac_mid, fac, y, p0, vb, F, a0, sa, tau,
+                                                                m_t, d, F_d, F_s, vs, dl, F_N, 0, dF)
                             # and again on the speed the ramp gives at the end: at delta 0.01 a
                             # slip at 1e-4 m/s, barely slowing, got a ramp that halted it there
                             # (a spurious root: the law is nearly flat in the log speed), and
@@ -472,8 +472,8 @@ def simulate_kernel(
                                 a_in = a0 + sa * t_in
                                 acc_in, ab_in = rates(n, pend, acc_c, floor, bi, m_t, k_p, phase, x_in, ub_in,
                                                       a_in, F + (s1 + s2 * t_in) * t_in)
-                                sig_hi, dsig_hi = phase_signal(n, pend, floor, bi, m_b, k_p, phase, x_in, acc_in,
-                                                               ub_in, vb_in, ab_in, a_in, sa)
+                                sig_hi, dsig_hi = phase_signal(n, pend, floor, bi, m_b, k_p, phase, x_in,
+                                                               acc_in, ub_in, vb_in, ab_in, a_in, sa)
                     if event:
                         tau, y1, x1, ub1, vb1, s1, s2 = locate_event(
                             n, nm, pend, lam_c, V_c, beta_c, betag_c, cv_c, acc_c, floor, bi, m_b, m_t, k_p,

@@ -14,8 +14,8 @@ in stick g = d F_req - F_s (breakaway in direction d), in slip g = -d ub' (the b
 """
 import taichi as ti
 
-from .loops import indices, passes
 from .friction import COULOMB, RISING
+from .loops import indices, passes
 from .modal import SLIP, STICK
 from .propagate import (SHIFT_MAX, accurate_factors, factors_near, ground_forcing, modal_advance,
                         modal_factors, physical)
@@ -176,9 +176,9 @@ def halt_ramp(n: ti.template(), nm: ti.template(), pend: ti.template(), lam_c: t
     s1, s2 = 0.0, 0.0
     if phase == SLIP and family != COULOMB:
         fac_mid = accurate_factors(nm, lam_c, 0.5 * t)
-        s1, s2, slid, v_end = stribeck_ramp(nm, pend, family == RISING, cv_c, beta_c, betag_c, fac_mid, fac, y0,
-                                            floor_momentum(n, floor, bi, x0), vb0, F0, a0, sa,
-                                            t, m_t, d, F_d, F_s, vs, dl, F_N, 1, 0.0)
+        s1, s2, slid, v_end = stribeck_ramp(nm, pend, family == RISING, cv_c, beta_c, betag_c,
+                                            fac_mid, fac, y0, floor_momentum(n, floor, bi, x0), vb0,
+                                            F0, a0, sa, t, m_t, d, F_d, F_s, vs, dl, F_N, 1, 0.0)
     return s1, s2
 
 
