@@ -3,7 +3,8 @@
 A case names a building, a ground-motion record (with its scale factor and duration) and a
 friction model with its parameters (the paper's mu_d, mu_s, v_s, delta). Every case is
 validated before anything is loaded or simulated; every building and every record file is
-loaded once; all the cases of one building run in one kernel launch, whatever their records.
+loaded once; all the cases of one building run in one engine launch, whatever their records
+(kernels.batch.run_batch: one kernel launch per friction family).
 """
 from __future__ import annotations
 
