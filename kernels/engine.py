@@ -23,8 +23,8 @@ family of friction laws (the template family, kernels/friction.py: COULOMB, DECA
 RISING); each simulation names its building (`building[i]`, an index into the systems'
 leading axis). FM3's slip segments take most of the loop's code: compiled into the Coulomb
 models' kernel (a run-time branch) they cost FM1 and FM2 13-14 % of their speed and the
-fixed-base building 17 %; a rising law's collocation and creep take a third of the FM3 kernel's compile time
-(kernels/batch.py launches each family on its own).
+fixed-base building 17 %; a rising law's collocation and creep take a third of the FM3
+kernel's compile time (kernels/batch.py launches each family on its own).
 """
 import taichi as ti
 
@@ -313,7 +313,6 @@ def simulate_kernel(
         substeps = rec_substeps[r]
         h = dt / substeps
         h_s = h / rec_split[r]  # FM3's slip segments: its collocation needs them shorter
-        stribeck = ti.static(0 if family == COULOMB else 1)
         rising = ti.static(family == RISING)  # Constantinou's law: friction rising with speed
         fractional = rising and dl < 1.0  # friction rises as a fractional power of the speed
         v_hold, F_hold = holding_limit(fractional, F_d, F_s, vs, dl, m_t, h_s)
@@ -381,7 +380,7 @@ def simulate_kernel(
                     # inlined copy per call made wide buildings compile for minutes); the
                     # segment's own calls take this copy instead, which runs faster
                     lam_h, V_h, beta_h, betag_h, cv_h, acc_h = lam_c, V_c, beta_c, betag_c, cv_c, acc_c
-                    fm3_slip = stribeck == 1 and phase == SLIP
+                    fm3_slip = family != COULOMB and phase == SLIP
                     fac, fac_mid = fac_h, fac_s2
                     if fm3_slip:
                         # FM3's slip segments keep to the grid of h_s: a slip that starts
