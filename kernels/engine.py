@@ -30,7 +30,6 @@ import taichi as ti
 
 from . import frontend
 from .friction import COULOMB, FM3, RISING, breakaway_force, sliding_force, stribeck_force
-from .loops import indices, passes
 from .modal import SLIP, STICK
 from .phases import (advance, event_g, floor_moment, floor_momentum, holding_force, largest_rate,
                      locate_event, phase_signal, phase_signal_value, rates)
@@ -84,16 +83,15 @@ def powers(n: ti.template(), floor: ti.template(), bi: ti.i32, C: ti.template(),
     """Input, viscous and friction power and their time derivatives (for the corrected
     trapezoid rule). Relative-motion energy: input = -ug'' (m_t ub' + (M_f r)^T u')."""
     P_d, dP_d = 0.0, 0.0
-    for ib in range(ti.static(passes(n, n))):
-        for i in ti.static(indices(ib, n, n)):
-            # through (C u')_i, C symmetric: P_d = u'^T C u', its rate 2 u''^T C u'. Summed
-            # term by term (one chain of n^2 products each) the energy balance cost the
-            # fixed-base building a tenth of its speed
-            Cv = 0.0
-            for j in ti.static(range(n)):
-                Cv += C[i, j] * x[n + j]
-            P_d += x[n + i] * Cv
-            dP_d += 2.0 * acc[i] * Cv
+    for i in range(n):
+        # through (C u')_i, C symmetric: P_d = u'^T C u', its rate 2 u''^T C u'. Summed
+        # term by term (one chain of n^2 products each) the energy balance cost the
+        # fixed-base building a tenth of its speed
+        Cv = 0.0
+        for j in ti.static(range(n)):
+            Cv += C[i, j] * x[n + j]
+        P_d += x[n + i] * Cv
+        dP_d += 2.0 * acc[i] * Cv
     mom = m_t * vb + floor_momentum(n, floor, bi, x)
     dmom = m_t * ab + floor_moment(n, floor, bi, acc)
     P_f, dP_f = 0.0, 0.0
@@ -668,9 +666,11 @@ def ensure_taichi(arch=None, threads: int | None = None) -> None:
         return
     frontend.install()
     cpu_threads = {"cpu_max_num_threads": threads} if threads else {}
-    # Taichi's CFG and advanced optimisations are off: their passes grow fast with the
-    # kernel's size (four storeys compile cold in 83 s with both, 29 s with the advanced one
-    # alone, 8 s without either, on 2 cores) and the kernel runs at most a few % faster
-    # with them (side by side, within the machine's drift).
+    # Local matrices stay whole (real_matrix_scalarize off: an LLVM array each, not a
+    # scalar per entry): the kernels run 5 % faster and compile in half the time (README,
+    # Engine). Taichi's CFG and advanced optimisations are off: the advanced one makes four
+    # storeys compile in 18.6 s instead of 7.9 s for at most 3 % of speed, and its passes
+    # grow fast with the kernel's size (83 s with both, with every loop unrolled).
     ti.init(arch=arch or ti.cpu, default_fp=ti.f64, offline_cache=True, log_level=ti.WARN,
-            cfg_optimization=False, advanced_optimization=False, **cpu_threads)
+            real_matrix_scalarize=False, cfg_optimization=False, advanced_optimization=False,
+            **cpu_threads)

@@ -15,7 +15,6 @@ in stick g = d F_req - F_s (breakaway in direction d), in slip g = -d ub' (the b
 import taichi as ti
 
 from .friction import COULOMB, RISING
-from .loops import indices, passes
 from .modal import SLIP, STICK
 from .propagate import (SHIFT_MAX, accurate_factors, factors_near, ground_forcing, modal_advance,
                         modal_factors, physical)
@@ -100,11 +99,10 @@ def rates(n: ti.template(), pend: ti.template(), acc_c: ti.template(), floor: ti
         if ti.static(pend):
             u_in += k_p * ub
     acc = ti.Vector.zero(ti.f64, n)
-    for ib in range(ti.static(passes(n, n))):
-        for i in ti.static(indices(ib, n, n)):
-            acc[i] = acc_c[i, 2 * n] * u_in
-            for j in ti.static(range(2 * n)):
-                acc[i] += acc_c[i, j] * x[j]
+    for i in range(n):
+        acc[i] = acc_c[i, 2 * n] * u_in
+        for j in ti.static(range(2 * n)):
+            acc[i] += acc_c[i, j] * x[j]
     ab = 0.0
     if phase == SLIP:
         ab = -(floor_moment(n, floor, bi, acc) + u_in) / m_t - ag

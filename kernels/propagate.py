@@ -11,13 +11,16 @@ Buildings have a leading axis in every array (bi); the modal arrays have nm slot
 The hot loop works on a local copy of the current phase's constants (`load_phase`), taken
 again at each phase change: local values need no reloads from memory the kernel also writes.
 The functions take them by reference (ti.template()): passed by value, every inlined call
-copied them, and a twelve-storey kernel compiled for five minutes. Loops: kernels/loops.py.
+copied them, and a twelve-storey kernel compiled for five minutes. The loops over modes and
+floors run at run time; the short inner loops of a product are unrolled (ti.static). Every
+loop unrolled, LLVM's time grew faster than the kernel (eight storeys took 75 s, twelve 314
+s); with the local matrices whole (engine.ensure_taichi) the paper's four-storey kernel runs
+as fast with run-time outer loops as unrolled (README, Engine).
 """
 import math
 
 import taichi as ti
 
-from .loops import indices, passes
 
 
 @ti.func
@@ -66,10 +69,9 @@ def load_phase(n: ti.template(), nm: ti.template(), pend: ti.template(), lam: ti
 def modal_factors(n: ti.template(), lam_c: ti.template(), tau: ti.f64):
     """Per mode: e^{lam tau}, E1, E2, E3 as columns (re, im) 0-1, 2-3, 4-5, 6-7."""
     fac = ti.Matrix.zero(ti.f64, n, 8)
-    for kb in range(ti.static(passes(n, n))):
-        for k in ti.static(indices(kb, n, n)):
-            e = exponential(lam_c, k, tau)
-            fac[k, 0], fac[k, 1] = e[0], e[1]
+    for k in range(n):
+        e = exponential(lam_c, k, tau)
+        fac[k, 0], fac[k, 1] = e[0], e[1]
     return integral_factors(n, lam_c, fac, tau)
 
 
@@ -95,26 +97,25 @@ def accurate_factors(n: ti.template(), lam_c: ti.template(), tau: ti.f64):
     E1 = tau + lam E2, e^{lam tau} = 1 + lam E1 (each a small correction, no cancellation),
     and no exp, cos and sin are taken for that mode (on FM3's halved slip segments, most)."""
     fac = ti.Matrix.zero(ti.f64, n, 8)
-    for kb in range(ti.static(passes(n, n))):
-        for k in ti.static(indices(kb, n, n)):
-            lr, li = lam_c[k, 0], lam_c[k, 1]
-            row = ti.Vector.zero(ti.f64, 8)
-            if ti.sqrt(lr * lr + li * li) * tau < SERIES_MAX:
-                zr, zi = lr * tau, li * tau
-                sr, si = INVERSE_FACTORIALS[SERIES_TERMS - 1], 0.0  # Horner, last term first
-                for m in ti.static(range(SERIES_TERMS - 2, -1, -1)):
-                    p = cmul(sr, si, zr, zi)
-                    sr, si = INVERSE_FACTORIALS[m] + p[0], p[1]
-                e3 = ti.Vector([sr * tau ** 3, si * tau ** 3])
-                e2 = cmul(lr, li, e3[0], e3[1]) + ti.Vector([0.5 * tau * tau, 0.0])
-                e1 = cmul(lr, li, e2[0], e2[1]) + ti.Vector([tau, 0.0])
-                e0 = cmul(lr, li, e1[0], e1[1]) + ti.Vector([1.0, 0.0])
-                row = ti.Vector([e0[0], e0[1], e1[0], e1[1], e2[0], e2[1], e3[0], e3[1]])
-            else:
-                e = exponential(lam_c, k, tau)
-                row = mode_integrals(lam_c, k, e[0], e[1], tau)
-            for c in ti.static(range(8)):
-                fac[k, c] = row[c]
+    for k in range(n):
+        lr, li = lam_c[k, 0], lam_c[k, 1]
+        row = ti.Vector.zero(ti.f64, 8)
+        if ti.sqrt(lr * lr + li * li) * tau < SERIES_MAX:
+            zr, zi = lr * tau, li * tau
+            sr, si = INVERSE_FACTORIALS[SERIES_TERMS - 1], 0.0  # Horner, last term first
+            for m in ti.static(range(SERIES_TERMS - 2, -1, -1)):
+                p = cmul(sr, si, zr, zi)
+                sr, si = INVERSE_FACTORIALS[m] + p[0], p[1]
+            e3 = ti.Vector([sr * tau ** 3, si * tau ** 3])
+            e2 = cmul(lr, li, e3[0], e3[1]) + ti.Vector([0.5 * tau * tau, 0.0])
+            e1 = cmul(lr, li, e2[0], e2[1]) + ti.Vector([tau, 0.0])
+            e0 = cmul(lr, li, e1[0], e1[1]) + ti.Vector([1.0, 0.0])
+            row = ti.Vector([e0[0], e0[1], e1[0], e1[1], e2[0], e2[1], e3[0], e3[1]])
+        else:
+            e = exponential(lam_c, k, tau)
+            row = mode_integrals(lam_c, k, e[0], e[1], tau)
+        for c in ti.static(range(8)):
+            fac[k, c] = row[c]
     return fac
 
 
@@ -131,11 +132,10 @@ def mode_integrals(lam_c: ti.template(), k: ti.i32, er: ti.f64, ei: ti.f64, tau:
 @ti.func
 def integral_factors(n: ti.template(), lam_c: ti.template(), fac, tau: ti.f64):
     """E1, E2, E3 into fac from its e^{lam tau} (columns 0-1)."""
-    for kb in range(ti.static(passes(n, n))):
-        for k in ti.static(indices(kb, n, n)):
-            row = mode_integrals(lam_c, k, fac[k, 0], fac[k, 1], tau)
-            for c in ti.static(range(2, 8)):
-                fac[k, c] = row[c]
+    for k in range(n):
+        row = mode_integrals(lam_c, k, fac[k, 0], fac[k, 1], tau)
+        for c in ti.static(range(2, 8)):
+            fac[k, c] = row[c]
     return fac
 
 
@@ -148,29 +148,27 @@ def factors_near(n: ti.template(), lam_c: ti.template(), fac0, t0: ti.f64, t: ti
     Newton steps): e^{lam t} = e^{lam t0} e^{lam (t - t0)}, the last by 5 terms of its series,
     for |lam (t - t0)| < SHIFT_MAX in every mode."""
     fac = ti.Matrix.zero(ti.f64, n, 8)
-    for kb in range(ti.static(passes(n, n))):
-        for k in ti.static(indices(kb, n, n)):
-            zr, zi = lam_c[k, 0] * (t - t0), lam_c[k, 1] * (t - t0)
-            sr, si = 1.0, 0.0  # Horner: 1 + z (1 + z/2 (1 + z/3 (1 + z/4)))
-            for m in ti.static(range(4, 0, -1)):
-                p = cmul(sr, si, zr / m, zi / m)
-                sr, si = 1.0 + p[0], p[1]
-            e = cmul(fac0[k, 0], fac0[k, 1], sr, si)
-            fac[k, 0], fac[k, 1] = e[0], e[1]
+    for k in range(n):
+        zr, zi = lam_c[k, 0] * (t - t0), lam_c[k, 1] * (t - t0)
+        sr, si = 1.0, 0.0  # Horner: 1 + z (1 + z/2 (1 + z/3 (1 + z/4)))
+        for m in ti.static(range(4, 0, -1)):
+            p = cmul(sr, si, zr / m, zi / m)
+            sr, si = 1.0 + p[0], p[1]
+        e = cmul(fac0[k, 0], fac0[k, 1], sr, si)
+        fac[k, 0], fac[k, 1] = e[0], e[1]
     return integral_factors(n, lam_c, fac, t)
 
 
 @ti.func
 def modal_advance(n: ti.template(), fac, beta_c: ti.template(), y, u0: ti.f64, s1: ti.f64, s2: ti.f64):
     y1 = ti.Matrix.zero(ti.f64, n, 2)
-    for kb in range(ti.static(passes(n, n))):
-        for k in ti.static(indices(kb, n, n)):
-            free = cmul(fac[k, 0], fac[k, 1], y[k, 0], y[k, 1])
-            forced = cmul(beta_c[k, 0], beta_c[k, 1],
-                          u0 * fac[k, 2] + s1 * fac[k, 4] + 2.0 * s2 * fac[k, 6],
-                          u0 * fac[k, 3] + s1 * fac[k, 5] + 2.0 * s2 * fac[k, 7])
-            y1[k, 0] = free[0] + forced[0]
-            y1[k, 1] = free[1] + forced[1]
+    for k in range(n):
+        free = cmul(fac[k, 0], fac[k, 1], y[k, 0], y[k, 1])
+        forced = cmul(beta_c[k, 0], beta_c[k, 1],
+                      u0 * fac[k, 2] + s1 * fac[k, 4] + 2.0 * s2 * fac[k, 6],
+                      u0 * fac[k, 3] + s1 * fac[k, 5] + 2.0 * s2 * fac[k, 7])
+        y1[k, 0] = free[0] + forced[0]
+        y1[k, 1] = free[1] + forced[1]
     return y1
 
 
@@ -178,11 +176,10 @@ def modal_advance(n: ti.template(), fac, beta_c: ti.template(), y, u0: ti.f64, s
 def ground_forcing(nm: ti.template(), fac, betag_c: ti.template(), a0: ti.f64, sa: ti.f64):
     """A pendulum's slip: what the ground acceleration a0 + sa t adds to y over the step."""
     y = ti.Matrix.zero(ti.f64, nm, 2)
-    for kb in range(ti.static(passes(nm, nm))):
-        for k in ti.static(indices(kb, nm, nm)):
-            forced = cmul(betag_c[k, 0], betag_c[k, 1], a0 * fac[k, 2] + sa * fac[k, 4],
-                          a0 * fac[k, 3] + sa * fac[k, 5])
-            y[k, 0], y[k, 1] = forced[0], forced[1]
+    for k in range(nm):
+        forced = cmul(betag_c[k, 0], betag_c[k, 1], a0 * fac[k, 2] + sa * fac[k, 4],
+                      a0 * fac[k, 3] + sa * fac[k, 5])
+        y[k, 0], y[k, 1] = forced[0], forced[1]
     return y
 
 
@@ -199,10 +196,9 @@ def real_dot(n: ti.template(), c: ti.template(), y) -> ti.f64:
 def physical(n: ti.template(), V_c: ti.template(), y):
     """x = 2 Re(V y)."""
     x = ti.Vector.zero(ti.f64, 2 * n)
-    for jb in range(ti.static(passes(n, 2 * n))):
-        for j in ti.static(indices(jb, n, 2 * n)):
-            for k in ti.static(range(n)):
-                x[j] += 2.0 * (V_c[j, 2 * k] * y[k, 0] - V_c[j, 2 * k + 1] * y[k, 1])
+    for j in range(2 * n):
+        for k in ti.static(range(n)):
+            x[j] += 2.0 * (V_c[j, 2 * k] * y[k, 0] - V_c[j, 2 * k + 1] * y[k, 1])
     return x
 
 

@@ -10,7 +10,6 @@ the log speed at the two points instead of the forces (`rising_collocation`).
 import taichi as ti
 
 from .friction import stribeck_force
-from .loops import indices, passes
 from .propagate import cmul, ground_forcing, modal_advance, real_dot
 
 NEWTON_ITERATIONS = 12
@@ -38,12 +37,11 @@ def speed_affine(nm: ti.template(), pend: ti.template(), fac, cv_c: ti.template(
         y_const += ground_forcing(nm, fac, betag_c, a0, sa)
     p = real_dot(nm, cv_c, y_const)
     p1, p2 = 0.0, 0.0  # d(2 Re(cv . y)) / ds1, / ds2
-    for kb in range(ti.static(passes(nm, nm))):
-        for k in ti.static(indices(kb, nm, nm)):
-            b2 = cmul(beta_c[k, 0], beta_c[k, 1], fac[k, 4], fac[k, 5])
-            b3 = cmul(beta_c[k, 0], beta_c[k, 1], fac[k, 6], fac[k, 7])
-            p1 += 2.0 * (cv_c[k, 0] * b2[0] - cv_c[k, 1] * b2[1])
-            p2 += 4.0 * (cv_c[k, 0] * b3[0] - cv_c[k, 1] * b3[1])
+    for k in range(nm):
+        b2 = cmul(beta_c[k, 0], beta_c[k, 1], fac[k, 4], fac[k, 5])
+        b3 = cmul(beta_c[k, 0], beta_c[k, 1], fac[k, 6], fac[k, 7])
+        p1 += 2.0 * (cv_c[k, 0] * b2[0] - cv_c[k, 1] * b2[1])
+        p2 += 4.0 * (cv_c[k, 0] * b3[0] - cv_c[k, 1] * b3[1])
     A, B1, B2 = p, p1, p2
     if ti.static(not pend):
         A = vb0 - (p - p0 + F0 * t) / m_t - (a0 * t + 0.5 * sa * t * t)

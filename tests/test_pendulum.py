@@ -217,8 +217,7 @@ MODELS = [(FM1, 0.05, 0.05, 1.0), (FM2, 0.05, 0.10, 1.0), (FM3, 0.05, 0.10, 1.0)
 def test_engine_agrees_with_the_reference_solver_on_both_isolators(elcentro10, building, radius):
     # El Centro x 1.5, first 10 s, 4 segments per step. Measured at most 1.0e-5 over the
     # peaks (4 storeys, pendulum, FM3), 3.7e-6 on the flat slider; 3e-5 allowed (the issue
-    # asks 1e-4). Transitions equal. Eight storeys run the kernel's loops at run time
-    # (kernels/loops.py): 1.05e-6 flat, 5.8e-7 on the pendulum.
+    # asks 1e-4). Transitions equal. Eight storeys: 1.05e-6 flat, 5.8e-7 on the pendulum.
     rec = elcentro10
     acc = rec.acc * 1.5
     c = np.array(MODELS)
