@@ -134,25 +134,30 @@ def responses(n: ti.template(), top_row: ti.template(), x, acc, ub: ti.f64, vb: 
 
 
 @ti.func
-def segment_peak(peak: ti.f64, q0: ti.f64, dq0: ti.f64, q1: ti.f64, dq1: ti.f64, tau: ti.f64):
-    """The running max |q| raised to the segment's end values, and theta in (0, 1): where the
-    cubic Hermite interpolant of q and its rate at the ends has an interior extremum that may
-    raise it further (-1: none; the exact response is then searched near it), and the
-    interpolant's value there. Cheap test first:
-    an extremum of q between ends of opposite rates stays within about max(|q0|, |q1|) +
-    (4/27) tau (|dq0| + |dq1|), so most segments cannot raise the peak; nor can an extremum
-    of the interpolant PEAK_MARGIN below it (the interpolant is closer than that), nor a
-    segment whose extremum could raise it by less than the search's own PEAK_RTOL (creeps
-    and holds under a rising law: without this rule 5 of 100 runs at delta 0.05 to 0.1 filled
-    their CANDIDATES rows with such segments)."""
-    peak = ti.max(peak, ti.max(ti.abs(q0), ti.abs(q1)))
-    theta, value = -1.0, 0.0
+def may_peak_inside(peak: ti.f64, q0: ti.f64, dq0: ti.f64, q1: ti.f64, dq1: ti.f64, tau: ti.f64):
+    """Whether a response may peak inside a segment above its running max (raised to the
+    segment's end values), a cheap test: an extremum of q between ends of opposite rates stays
+    within about max(|q0|, |q1|) + (4/27) tau (|dq0| + |dq1|), so most segments cannot raise
+    the peak, nor can one whose extremum could raise it by less than the search's own
+    PEAK_RTOL (creeps and holds under a rising law: without this rule 5 of 100 runs at delta
+    0.05 to 0.1 filled their CANDIDATES rows with such segments)."""
     bound = ti.max(ti.abs(q0), ti.abs(q1)) + 0.15 * tau * (ti.abs(dq0) + ti.abs(dq1))
-    if dq0 * dq1 < 0.0 and bound > (1.0 + PEAK_RTOL) * peak:
+    return dq0 * dq1 < 0.0 and bound > (1.0 + PEAK_RTOL) * peak
+
+
+@ti.func
+def interior_peak(peak: ti.f64, q0: ti.f64, dq0: ti.f64, q1: ti.f64, dq1: ti.f64, tau: ti.f64):
+    """theta in (0, 1): where the cubic Hermite interpolant of q and its rate at the ends has
+    an interior extremum that may raise the running max (-1: none; the exact response is then
+    searched near it), and the interpolant's value there. Not where may_peak_inside says no,
+    nor where the interpolant's extremum is PEAK_MARGIN below the peak (the interpolant is
+    closer than that)."""
+    theta, value = -1.0, 0.0
+    if may_peak_inside(peak, q0, dq0, q1, dq1, tau):
         theta, value = hermite_extremum(q0, dq0, q1, dq1, tau)
         if ti.abs(value) < (1.0 - PEAK_MARGIN) * peak:
             theta = -1.0
-    return peak, theta, value
+    return theta, value
 
 
 @ti.func
@@ -374,10 +379,6 @@ def simulate_kernel(
                 while h - done > TIME_EPS and events <= MAX_EVENTS_PER_SEGMENT:
                     tau = h - done
                     a0 = a_k + sa * (j * h + done)
-                    # the phase's constants reach the functions by reference (ti.template: an
-                    # inlined copy per call made wide buildings compile for minutes); the
-                    # segment's own calls take this copy instead, which runs faster
-                    lam_h, V_h, beta_h, betag_h, cv_h, acc_h = lam_c, V_c, beta_c, betag_c, cv_c, acc_c
                     fm3_slip = family != COULOMB and phase == SLIP
                     fac, fac_mid = fac_h, fac_s2
                     if fm3_slip:
@@ -390,12 +391,12 @@ def simulate_kernel(
                         else:
                             tau = lead
                     if fm3_slip and tau != h_s:
-                        fac = accurate_factors(nm, lam_h, tau)
-                        fac_mid = accurate_factors(nm, lam_h, 0.5 * tau)
+                        fac = accurate_factors(nm, lam_c, tau)
+                        fac_mid = accurate_factors(nm, lam_c, 0.5 * tau)
                     elif not fm3_slip and done > 0.0:
-                        fac = modal_factors(nm, lam_h, tau)
+                        fac = modal_factors(nm, lam_c, tau)
                     if not cached:
-                        acc0, ab0 = rates(n, pend, acc_h, floor, bi, m_t, k_p, phase, x, ub, a0, F)
+                        acc0, ab0 = rates(n, pend, acc_c, floor, bi, m_t, k_p, phase, x, ub, a0, F)
                         q0, dq0 = responses(n, top_row, x, acc0, ub, vb)
                     s1, s2 = 0.0, 0.0  # friction ramp over the segment (FM3 slip)
                     event = False
@@ -414,12 +415,12 @@ def simulate_kernel(
                                     or too_fast) and tau > shortest):
                                 tau *= 0.5
                                 fac = fac_mid  # taken at the old half: this length, bit for bit
-                                fac_mid = accurate_factors(nm, lam_h, 0.5 * tau)
+                                fac_mid = accurate_factors(nm, lam_c, 0.5 * tau)
                                 too_fast = False
                             p0 = floor_momentum(n, floor, bi, x)
                             if rising:
                                 creep = creep_speed(vb, F, k_p, ub, p0, a0, tau, m_t)
-                            s1, s2, slid, v_end = stribeck_ramp(nm, pend, rising, cv_h, beta_h, betag_h,
+                            s1, s2, slid, v_end = stribeck_ramp(nm, pend, rising, cv_c, beta_c, betag_c,
                                                                 fac_mid, fac, y, p0, vb, F, a0, sa, tau,
                                                                 m_t, d, F_d, F_s, vs, dl, F_N, 0, dF)
                             # and again on the speed the ramp gives at the end: at delta 0.01 a
@@ -430,11 +431,11 @@ def simulate_kernel(
                                         and ti.abs(v_end - vb) > RISING_SPEED_CHANGE * ti.abs(vb))
                             if not too_fast:
                                 break
-                    y1, x1, ub1, vb1 = advance(n, nm, pend, V_h, beta_h, betag_h, floor, bi, m_t, phase, fac,
+                    y1, x1, ub1, vb1 = advance(n, nm, pend, V_c, beta_c, betag_c, floor, bi, m_t, phase, fac,
                                                y, x, ub, vb, F, s1, s2, a0, sa, tau)
                     a1 = a0 + sa * tau
                     F_end = F + (s1 + s2 * tau) * tau
-                    acc1, ab1 = rates(n, pend, acc_h, floor, bi, m_t, k_p, phase, x1, ub1, a1, F_end)
+                    acc1, ab1 = rates(n, pend, acc_c, floor, bi, m_t, k_p, phase, x1, ub1, a1, F_end)
                     # does the phase end in this segment? At its end, or inside it: the cubic
                     # Hermite interpolant of the phase signal flags an interior extremum that
                     # comes near the threshold, and the true state there decides
@@ -491,19 +492,27 @@ def simulate_kernel(
                                                   vb1, F_end, s1 + 2.0 * s2 * tau)
                     energy += 0.5 * tau * (P0 + P1) + tau * tau / 12.0 * (dP0 - dP1)
                     q1, dq1 = responses(n, top_row, x1, acc1, ub1, vb1)
-                    for c in range(n + 3):
-                        peak[c], theta, value = segment_peak(peak[c], q0[c], dq0[c], q1[c], dq1[c], tau)
-                        # a peak inside the segment: its start state is kept, and the exact
-                        # response searched after the run (refine_kernel)
-                        if theta > 0.0:
-                            if n_cand == cand.shape[1]:
-                                n_cand = drop_candidates(cand, i, peak, n_cand)
-                            if n_cand < cand.shape[1]:
-                                keep_candidate(n, nm, cand, i, n_cand, c, value, theta * tau, tau, phase, ub,
-                                               vb, F, s1, s2, a0, sa, y, x)
-                                n_cand += 1
-                            else:
-                                anomalies += 1
+                    # each response's running max raised to the segment's end values; the
+                    # segments where one may peak inside (the cheap test, unrolled: most cannot)
+                    # are searched (unrolled, the search cost 20 % of the speed)
+                    inside = False
+                    for c in ti.static(range(n + 3)):
+                        peak[c] = ti.max(peak[c], ti.max(ti.abs(q0[c]), ti.abs(q1[c])))
+                        inside |= may_peak_inside(peak[c], q0[c], dq0[c], q1[c], dq1[c], tau)
+                    if inside:
+                        for c in range(n + 3):
+                            theta, value = interior_peak(peak[c], q0[c], dq0[c], q1[c], dq1[c], tau)
+                            # a peak inside the segment: its start state is kept, and the exact
+                            # response searched after the run (refine_kernel)
+                            if theta > 0.0:
+                                if n_cand == cand.shape[1]:
+                                    n_cand = drop_candidates(cand, i, peak, n_cand)
+                                if n_cand < cand.shape[1]:
+                                    keep_candidate(n, nm, cand, i, n_cand, c, value, theta * tau, tau, phase,
+                                                   ub, vb, F, s1, s2, a0, sa, y, x)
+                                    n_cand += 1
+                                else:
+                                    anomalies += 1
                     acc0, ab0, q0, dq0, P0, dP0, mom0, dmom0 = acc1, ab1, q1, dq1, P1, dP1, mom1, dmom1
                     cached = not event
                     if phase == SLIP:
