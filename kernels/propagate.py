@@ -22,7 +22,6 @@ import math
 import taichi as ti
 
 
-
 @ti.func
 def cmul(ar, ai, br, bi):
     return ti.Vector([ar * br - ai * bi, ar * bi + ai * br])
