@@ -31,8 +31,9 @@ import taichi as ti
 from . import frontend
 from .friction import COULOMB, FM3, RISING, breakaway_force, sliding_force, stribeck_force
 from .modal import SLIP, STICK
-from .phases import (advance, event_g, floor_moment, floor_momentum, holding_force, largest_rate,
-                     locate_event, phase_signal, phase_signal_value, rates)
+from .phases import (advance, event_g, floor_moment, floor_momentum, holding_force, input_rate, jerk,
+                     largest_rate, locate_event, phase_signal, phase_signal_curvature,
+                     phase_signal_value, rates)
 from .propagate import accurate_factors, hermite_extremum, load_phase, modal, modal_factors
 from .stribeck import stribeck_ramp
 
@@ -195,23 +196,15 @@ def curvature(n: ti.template(), pend: ti.template(), top_row: ti.template(), acc
               k_p: ti.f64, phase: ti.i32, c: ti.i32, x, acc, ab: ti.f64, vb: ti.f64, sa: ti.f64,
               dF: ti.f64) -> ti.f64:
     """The second time derivative of tracked response c (in the order of `responses`); the top
-    floor's absolute acceleration needs the floors' jerk, the rate of `rates`' accelerations
-    (the base force's rate: sa in stick, dF/dt + k_p ub' in slip)."""
+    floor's absolute acceleration needs the floors' jerk (kernels/phases.py)."""
     ddq = ab
     if c == 1:
         ddq = acc[n - 1]
     elif c == 2:
-        du = sa
-        if phase == SLIP:
-            du = dF
-            if ti.static(pend):
-                du += k_p * vb
+        jk = jerk(n, acc_c, x, acc, input_rate(pend, k_p, phase, vb, sa, dF))
         ddq = 0.0
         for i in range(n):
-            jerk = acc_c[i, 2 * n] * du
-            for j in ti.static(range(n)):
-                jerk += acc_c[i, j] * x[n + j] + acc_c[i, n + j] * acc[j]
-            ddq += top_row[i] * acc[i] + top_row[n + i] * jerk
+            ddq += top_row[i] * acc[i] + top_row[n + i] * jk[i]
     elif c == 3:
         ddq = acc[0]
     elif c > 3:
@@ -446,6 +439,7 @@ def simulate_kernel(
                         d = 1.0 if sig1 > 0.0 else -1.0
                     g1 = event_g(phase, sig1, d, F_hold)
                     hi, sig_hi, dsig_hi = tau, sig1, dsig1
+                    ddsig_hi = 0.0
                     event = g1 > creep or (phase == SLIP and (g1 >= creep or not slid))
                     # (not in a slip that starts here from rest: under FM3 its initial
                     # acceleration is zero and its sign only round-off)
@@ -472,11 +466,21 @@ def simulate_kernel(
                                                       a_in, F + (s1 + s2 * t_in) * t_in)
                                 sig_hi, dsig_hi = phase_signal(n, pend, floor, bi, m_b, k_p, phase, x_in,
                                                                acc_in, ub_in, vb_in, ab_in, a_in, sa)
+                                ddsig_hi, _ = phase_signal_curvature(n, pend, acc_c, floor, bi, m_t, k_p,
+                                                                     phase, x_in, acc_in, vb_in, sa,
+                                                                     s1 + 2.0 * s2 * t_in)
                     if event:
+                        # the signal's curvatures at the ends: the event's first guess
+                        # (hermite_root) is a quintic
+                        if hi == tau:
+                            ddsig_hi, _ = phase_signal_curvature(n, pend, acc_c, floor, bi, m_t, k_p, phase,
+                                                                 x1, acc1, vb1, sa, s1 + 2.0 * s2 * tau)
+                        ddsig0, _ = phase_signal_curvature(n, pend, acc_c, floor, bi, m_t, k_p, phase, x,
+                                                           acc0, vb, sa, s1)
                         tau, y1, x1, ub1, vb1, s1, s2 = locate_event(
                             n, nm, pend, lam_c, V_c, beta_c, betag_c, cv_c, acc_c, floor, bi, m_b, m_t, k_p,
                             phase, family, y, x, ub, vb, F, a0, sa, d, F_d, F_s, F_hold, vs, dl, F_N,
-                            lam_max, sig0, dsig0, hi, sig_hi, dsig_hi)
+                            lam_max, sig0, dsig0, ddsig0, hi, sig_hi, dsig_hi, ddsig_hi)
                         a1 = a0 + sa * tau
                         F_end = F + (s1 + s2 * tau) * tau
                         acc1, ab1 = rates(n, pend, acc_c, floor, bi, m_t, k_p, phase, x1, ub1, a1, F_end)

@@ -16,7 +16,7 @@ import taichi as ti
 
 from .friction import COULOMB, RISING
 from .modal import SLIP, STICK
-from .propagate import (SHIFT_MAX, accurate_factors, factors_near, ground_forcing, modal_advance,
+from .propagate import (SHIFT_MAX, accurate_factors, cmul, factors_near, ground_forcing, modal_advance,
                         modal_factors, physical)
 from .stribeck import stribeck_ramp
 
@@ -147,20 +147,110 @@ def event_g(phase: ti.i32, q: ti.f64, d: ti.f64, F_s: ti.f64) -> ti.f64:
 
 
 @ti.func
-def hermite_root(g0: ti.f64, dg0: ti.f64, g1: ti.f64, dg1: ti.f64, tau: ti.f64) -> ti.f64:
-    """A first guess of the event time: the root in (0, tau] of the cubic Hermite
-    interpolant of g, by Newton from tau (where g >= 0) on the cubic, kept in (0, tau]."""
-    c1 = tau * dg0
-    c2 = 3.0 * (g1 - g0) - tau * (2.0 * dg0 + dg1)
-    c3 = 2.0 * (g0 - g1) + tau * (dg0 + dg1)
+def hermite_root(g0: ti.f64, dg0: ti.f64, ddg0: ti.f64, g1: ti.f64, dg1: ti.f64, ddg1: ti.f64,
+                 tau: ti.f64) -> ti.f64:
+    """A first guess of the event time: the root in (0, tau] of the quintic Hermite
+    interpolant of g (values, rates and curvatures at the ends), by Newton from tau (where
+    g >= 0) on the quintic, kept in (0, tau]."""
+    c1, c2 = tau * dg0, 0.5 * tau * tau * ddg0
+    A = g1 - (g0 + c1 + c2)
+    B = tau * dg1 - (c1 + 2.0 * c2)
+    C = tau * tau * ddg1 - 2.0 * c2
+    c3 = 10.0 * A - 4.0 * B + 0.5 * C
+    c4 = -15.0 * A + 7.0 * B - C
+    c5 = 6.0 * A - 3.0 * B + 0.5 * C
     theta = 1.0
     for _ in range(8):
-        p = g0 + theta * (c1 + theta * (c2 + theta * c3))
-        dp = c1 + theta * (2.0 * c2 + 3.0 * theta * c3)
+        p = g0 + theta * (c1 + theta * (c2 + theta * (c3 + theta * (c4 + theta * c5))))
+        dp = c1 + theta * (2.0 * c2 + theta * (3.0 * c3 + theta * (4.0 * c4 + theta * 5.0 * c5)))
         if dp <= 0.0:
             break
         theta = ti.min(ti.max(theta - p / dp, 1e-3), 1.0)
     return theta * tau
+
+
+@ti.func
+def input_rate(pend: ti.template(), k_p: ti.f64, phase: ti.i32, vb: ti.f64, sa: ti.f64,
+               dF: ti.f64) -> ti.f64:
+    """The rate of the floors' input in `rates`: sa (the ground's jerk) in stick, the rate
+    of F + k_p ub in slip (dF: the friction force's rate)."""
+    du = sa
+    if phase == SLIP:
+        du = dF
+        if ti.static(pend):
+            du += k_p * vb
+    return du
+
+
+@ti.func
+def jerk(n: ti.template(), acc_c: ti.template(), x, acc, du: ti.f64):
+    """The floors' jerk, the rate of the accelerations of `rates` (du: input_rate)."""
+    jk = ti.Vector.zero(ti.f64, n)
+    for i in range(n):
+        jk[i] = acc_c[i, 2 * n] * du
+        for j in ti.static(range(n)):
+            jk[i] += acc_c[i, j] * x[n + j] + acc_c[i, n + j] * acc[j]
+    return jk
+
+
+@ti.func
+def phase_signal_curvature(n: ti.template(), pend: ti.template(), acc_c: ti.template(),
+                           floor: ti.template(), bi: ti.i32, m_t: ti.f64, k_p: ti.f64, phase: ti.i32,
+                           x, acc, vb: ti.f64, sa: ti.f64, dF: ti.f64):
+    """The phase signal's second rate, and the floors' jerk: in stick the rate of
+    phase_signal's dq (ug'' is linear over a segment), in slip the rate of ub'' from the
+    momentum balance. dF: the rate of the friction force."""
+    du = input_rate(pend, k_p, phase, vb, sa, dF)
+    jk = jerk(n, acc_c, x, acc, du)
+    dd = 0.0
+    if phase == STICK:
+        for i in ti.static(range(n)):
+            dd += floor[bi, 1, i] * acc[i] + floor[bi, 2, i] * jk[i]
+    else:
+        dd = -(floor_moment(n, floor, bi, jk) + du) / m_t - sa
+    return dd, jk
+
+
+# the largest |lam| eps of taylor_state: the first term it leaves out, (|lam| eps)^3 / 6 of
+# the state, is below 2e-16 of it
+TAYLOR_MAX = 1e-5
+
+
+@ti.func
+def taylor_state(n: ti.template(), nm: ti.template(), pend: ti.template(), lam_c: ti.template(),
+                 beta_c: ti.template(), betag_c: ti.template(), phase: ti.i32, y, x, acc, jk,
+                 ub: ti.f64, vb: ti.f64, ab: ti.f64, dab: ti.f64, F: ti.f64, ag: ti.f64, sa: ti.f64,
+                 eps: ti.f64):
+    """The state eps later by its Taylor series to eps^2 (an event's last Newton step,
+    |lam| eps < TAYLOR_MAX): y' = lam y + beta u and y'' = lam y' + beta u' (u the phase's
+    input: ug'' in stick, the constant friction F in slip, and on a pendulum the ground's
+    beta_g ug'' too), x' = [u', u''], x'' = [u'', jk] (jk: the floors' jerk), and in slip
+    the base from vb, ab = ub'' and dab = its rate."""
+    u, du = F, 0.0
+    if phase == STICK:
+        u, du = ag, sa
+    h2 = 0.5 * eps * eps
+    y1 = ti.Matrix.zero(ti.f64, nm, 2)
+    for k in range(nm):
+        beta_k = ti.Vector([beta_c[k, 0], beta_c[k, 1]])
+        dy = cmul(lam_c[k, 0], lam_c[k, 1], y[k, 0], y[k, 1]) + u * beta_k
+        ddu = du * beta_k
+        if ti.static(pend):
+            if phase == SLIP:
+                betag_k = ti.Vector([betag_c[k, 0], betag_c[k, 1]])
+                dy += ag * betag_k
+                ddu += sa * betag_k
+        ddy = cmul(lam_c[k, 0], lam_c[k, 1], dy[0], dy[1]) + ddu
+        y1[k, 0] = y[k, 0] + eps * dy[0] + h2 * ddy[0]
+        y1[k, 1] = y[k, 1] + eps * dy[1] + h2 * ddy[1]
+    x1 = ti.Vector.zero(ti.f64, 2 * n)
+    for i in ti.static(range(n)):
+        x1[i] = x[i] + eps * x[n + i] + h2 * acc[i]
+        x1[n + i] = x[n + i] + eps * acc[i] + h2 * jk[i]
+    ub1, vb1 = ub, vb
+    if phase == SLIP:
+        ub1, vb1 = ub + eps * vb + h2 * ab, vb + eps * ab + h2 * dab
+    return y1, x1, ub1, vb1
 
 
 @ti.func
@@ -196,10 +286,12 @@ def locate_event(n: ti.template(), nm: ti.template(), pend: ti.template(), lam_c
                  m_b: ti.f64, m_t: ti.f64, k_p: ti.f64, phase: ti.i32, family: ti.template(), y0, x0,
                  ub0: ti.f64, vb0: ti.f64, F0: ti.f64, a0: ti.f64, sa: ti.f64, d: ti.f64,
                  F_d: ti.f64, F_s: ti.f64, F_hold: ti.f64, vs: ti.f64, dl: ti.f64, F_N: ti.f64,
-                 lam_max: ti.f64, q0: ti.f64, dq0: ti.f64, hi: ti.f64, q1: ti.f64, dq1: ti.f64):
-    """The event time in (0, hi], given the phase signal q and its rate at the start (q0,
-    dq0) and at hi (q1, dq1), where g(hi) >= 0, and the state there (y, x, ub, vb) with the
-    friction ramp (s1, s2) that led to it: Newton steps from a cubic Hermite guess,
+                 lam_max: ti.f64, q0: ti.f64, dq0: ti.f64, ddq0: ti.f64, hi: ti.f64, q1: ti.f64,
+                 dq1: ti.f64, ddq1: ti.f64):
+    """The event time in (0, hi], given the phase signal q, its rate and curvature at the
+    start (q0, dq0, ddq0) and at hi (q1, dq1, ddq1), where g(hi) >= 0, and the state there
+    (y, x, ub, vb) with the friction ramp (s1, s2) that led to it: Newton steps from a
+    quintic Hermite guess,
     safeguarded by the bracket (Numerical Recipes' rtsafe: bisect where Newton would leave it
     or converges slowly). lam_max: the phase's largest |lam| (how far factors_near may shift
     the factors). A slip that has just begun has g(0) = 0: bisection finds where the base is
@@ -210,7 +302,8 @@ def locate_event(n: ti.template(), nm: ti.template(), pend: ti.template(), lam_c
     g0 = event_g(phase, q0, d, F_hold)
     y_t, x_t, ub_t, vb_t = y0, x0, ub0, vb0
     s1, s2 = 0.0, 0.0
-    t = hermite_root(g0, sigma * dq0, event_g(phase, q1, d, F_hold), sigma * dq1, hi)
+    t = hermite_root(g0, sigma * dq0, sigma * ddq0, event_g(phase, q1, d, F_hold), sigma * dq1,
+                     sigma * ddq1, hi)
     if phase == SLIP and family == RISING:
         # a rising law's trial ramp flags a halt where the true motion halts, sticks for a
         # moment and breaks away the same way inside the segment, so the base may be moving
@@ -264,6 +357,25 @@ def locate_event(n: ti.template(), nm: ti.template(), pend: ti.template(), lam_c
         converged = newton_ok and ti.abs(newton - t) < TIME_TOL
         if hi - lo < TIME_TOL or (converged and g >= 0.0):
             break
+        if ti.static(family == COULOMB):
+            # near the root, where Newton's own error (g'' step^2 / 2 g', err is twice it) is
+            # well below TIME_TOL: the state just past the root by its Taylor series, instead
+            # of more steps (the bench's FM1 events took 3.1 steps from a cubic guess, 2.4 from
+            # the quintic, 1.2 with this). Not under FM3: a halt's rate there is not exact
+            if newton_ok and lam_max * ti.abs(newton - t) < TAYLOR_MAX:
+                ddq, jk = phase_signal_curvature(n, pend, acc_c, floor, bi, m_t, k_p, phase, x_t, acc_t,
+                                                 vb_t, sa, 0.0)
+                err = ti.abs(ddq * (newton - t) ** 2 / dg)
+                if err < 0.1 * TIME_TOL:
+                    eps = ti.min(newton - t + err + 1e-3 * TIME_TOL, hi - t)
+                    y_e, x_e, ub_e, vb_e = taylor_state(n, nm, pend, lam_c, beta_c, betag_c, phase, y_t, x_t,
+                                                        acc_t, jk, ub_t, vb_t, ab_t, ddq, F0, a0 + sa * t,
+                                                        sa, eps)
+                    if event_g(phase, phase_signal_value(n, pend, floor, bi, m_b, k_p, phase, x_e, ub_e,
+                                                         vb_e, a0 + sa * (t + eps)), d, F_hold) >= 0.0:
+                        t += eps
+                        y_t, x_t, ub_t, vb_t = y_e, x_e, ub_e, vb_e
+                        break
         step_old = step
         if converged:
             step = 2.0 * (t - newton) - 1e-3 * TIME_TOL

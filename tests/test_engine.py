@@ -415,6 +415,77 @@ def test_factors_shifted_by_the_series_equal_the_factors_computed_afresh(taichi)
     assert np.abs(out[1] - out[0]).max() <= 1e-14 * np.abs(out[0]).max()
 
 
+@pytest.mark.parametrize("isolator, phase", [("flat", "stick"), ("flat", "slip"), ("pendulum", "slip")])
+def test_an_events_taylor_step_equals_the_closed_form_propagation(taichi, isolator, phase):
+    # locate_event's last step under constant friction takes the state eps past its last
+    # Newton iterate by its Taylor series to eps^2 (taylor_state, |lam| eps < TAYLOR_MAX). The
+    # closed form (advance, with accurate_factors: full precision on tiny steps, tested above)
+    # is the reference. At |lam| eps = TAYLOR_MAX the series' first term left out is
+    # (1e-5)^3 / 6 ~ 2e-16 of the state: measured 2.8e-16 of its largest entry at most; 1e-15
+    # allowed. Each mutant measured: without an eps^2 term the floors are 1.5e-12 to 6e-11
+    # off, the modal state 1.2e-11, the base speed 6e-12; without the input's rate in the
+    # jerk 2e-13 to 1.5e-12, in y'' 2.6e-13 to 7.7e-13; without a pendulum's ground in y' 2e-7.
+    import taichi as ti
+    from analysis.buildings import engine_systems
+    from kernels.batch import PackedSystems
+    from kernels.modal import SLIP, STICK
+    from kernels.phases import TAYLOR_MAX, advance, phase_signal_curvature, rates, taylor_state
+    from kernels.propagate import accurate_factors, load_phase, modal
+
+    building = paper_4story() if isolator == "flat" else paper_4story().on("pendulum", 2.0, "test")
+    packed = PackedSystems.pack(engine_systems(building))
+    n, pend = packed.n_dof, packed.isolator
+    nm = n + pend
+    p = STICK if phase == "stick" else SLIP
+    lam = packed.arrays[5][0, p]
+    rng = np.random.default_rng(7)
+    x0 = np.concatenate([rng.uniform(-0.02, 0.02, n), rng.uniform(-0.2, 0.2, n)])
+    ub, vb = (0.03, 0.25) if p == SLIP else (0.03, 0.0)
+    F, a0, sa = -0.05 * packed.arrays[1][0] * G, 1.7, 35.0
+    eps = TAYLOR_MAX / np.hypot(lam[:, 0], lam[:, 1]).max()
+    out = np.zeros((2, 2 * n + 2 + 2 * nm))
+
+    @ti.kernel
+    def both(n: ti.template(), nm: ti.template(), pend: ti.template(), m_t_of: ti.types.ndarray(),
+             k_p_of: ti.types.ndarray(), A: ti.types.ndarray(), b: ti.types.ndarray(),
+             lam: ti.types.ndarray(), V: ti.types.ndarray(), W: ti.types.ndarray(),
+             beta: ti.types.ndarray(), beta_g: ti.types.ndarray(), cv: ti.types.ndarray(),
+             floor: ti.types.ndarray(), x_in: ti.types.ndarray(), p: ti.i32, ub0: ti.f64, vb0: ti.f64,
+             F: ti.f64, a0: ti.f64, sa: ti.f64, eps: ti.f64, out: ti.types.ndarray()):
+        for _ in range(1):
+            m_t, k_p = m_t_of[0], k_p_of[0]
+            lam_c, V_c, beta_c, betag_c, cv_c, acc_c = load_phase(n, nm, pend, lam, V, beta, beta_g, cv,
+                                                                  A, b, 0, p)
+            x0 = ti.Vector.zero(ti.f64, 2 * n)
+            for j in ti.static(range(2 * n)):
+                x0[j] = x_in[j]
+            # a step of 0: y and the physical state as the engine keeps them, one from the other
+            y, x, ub, vb = advance(n, nm, pend, V_c, beta_c, betag_c, floor, 0, m_t, p,
+                                   accurate_factors(nm, lam_c, 0.0), modal(n, nm, pend, W, 0, p, x0, ub0, vb0),
+                                   x0, ub0, vb0, F, 0.0, 0.0, a0, sa, 0.0)
+            acc, ab = rates(n, pend, acc_c, floor, 0, m_t, k_p, p, x, ub, a0, F)
+            dab, jk = phase_signal_curvature(n, pend, acc_c, floor, 0, m_t, k_p, p, x, acc, vb, sa, 0.0)
+            series = taylor_state(n, nm, pend, lam_c, beta_c, betag_c, p, y, x, acc, jk, ub, vb, ab, dab,
+                                  F, a0, sa, eps)
+            exact = advance(n, nm, pend, V_c, beta_c, betag_c, floor, 0, m_t, p,
+                            accurate_factors(nm, lam_c, eps), y, x, ub, vb, F, 0.0, 0.0, a0, sa, eps)
+            for w, s in ti.static(enumerate([series, exact])):
+                for j in ti.static(range(2 * n)):
+                    out[w, j] = s[1][j]
+                out[w, 2 * n], out[w, 2 * n + 1] = s[2], s[3]
+                for k in ti.static(range(nm)):
+                    out[w, 2 * n + 2 + 2 * k], out[w, 2 * n + 3 + 2 * k] = s[0][k, 0], s[0][k, 1]
+
+    m_b, m_t, k_p, A, b, lam_a, V, W, beta, beta_g, cv, floor, K, C = packed.arrays
+    both(n, nm, pend, m_t, k_p, A, b, lam_a, V, W, beta, beta_g, cv, floor, x0, p, ub, vb, F, a0, sa,
+         eps, out)
+    series, exact = out
+    x_err = np.abs(series[:2 * n] - exact[:2 * n]).max() / np.abs(exact[:2 * n]).max()
+    y_err = np.abs(series[2 * n + 2:] - exact[2 * n + 2:]).max() / np.abs(exact[2 * n + 2:]).max()
+    base_err = np.abs(series[2 * n:2 * n + 2] - exact[2 * n:2 * n + 2]).max() / 0.25
+    assert max(x_err, y_err, base_err) <= 1e-15
+
+
 def test_accurate_factors_keep_full_precision_on_tiny_steps(taichi):
     # E1, E2, E3 are the integrals of e^{lam (tau - t)} times 1, t, t^2 / 2 over the step (their
     # definition, kernels/propagate.py); quadrature of that definition is the reference. The
