@@ -439,7 +439,6 @@ def simulate_kernel(
                         d = 1.0 if sig1 > 0.0 else -1.0
                     g1 = event_g(phase, sig1, d, F_hold)
                     hi, sig_hi, dsig_hi = tau, sig1, dsig1
-                    ddsig_hi = 0.0
                     event = g1 > creep or (phase == SLIP and (g1 >= creep or not slid))
                     # (not in a slip that starts here from rest: under FM3 its initial
                     # acceleration is zero and its sign only round-off)
@@ -466,15 +465,13 @@ def simulate_kernel(
                                                       a_in, F + (s1 + s2 * t_in) * t_in)
                                 sig_hi, dsig_hi = phase_signal(n, pend, floor, bi, m_b, k_p, phase, x_in,
                                                                acc_in, ub_in, vb_in, ab_in, a_in, sa)
-                                ddsig_hi, _ = phase_signal_curvature(n, pend, acc_c, floor, bi, m_t, k_p,
-                                                                     phase, x_in, acc_in, vb_in, sa,
-                                                                     s1 + 2.0 * s2 * t_in)
                     if event:
-                        # the signal's curvatures at the ends: the event's first guess
-                        # (hermite_root) is a quintic
-                        if hi == tau:
-                            ddsig_hi, _ = phase_signal_curvature(n, pend, acc_c, floor, bi, m_t, k_p, phase,
-                                                                 x1, acc1, vb1, sa, s1 + 2.0 * s2 * tau)
+                        # the signal's curvatures at the segment's ends: the event's first guess
+                        # (hermite_root) is a quintic. A graze (hi inside) takes the end's too, as
+                        # a guess: a call at its own state made twelve storeys compile in 28-39 s
+                        # instead of 24 s
+                        ddsig_hi, _ = phase_signal_curvature(n, pend, acc_c, floor, bi, m_t, k_p, phase,
+                                                             x1, acc1, vb1, sa, s1 + 2.0 * s2 * tau)
                         ddsig0, _ = phase_signal_curvature(n, pend, acc_c, floor, bi, m_t, k_p, phase, x,
                                                            acc0, vb, sa, s1)
                         tau, y1, x1, ub1, vb1, s1, s2 = locate_event(
