@@ -14,7 +14,7 @@ in stick g = d F_req - F_s (breakaway in direction d), in slip g = -d ub' (the b
 """
 import taichi as ti
 
-from .friction import COULOMB, RISING
+from .friction import COULOMB, DECAYING, RISING
 from .modal import SLIP, STICK
 from .propagate import (SHIFT_MAX, accurate_factors, cmul, factors_near, ground_forcing, modal_advance,
                         modal_factors, physical)
@@ -290,12 +290,12 @@ def locate_event(n: ti.template(), nm: ti.template(), pend: ti.template(), lam_c
                  dq1: ti.f64, ddq1: ti.f64):
     """The event time in (0, hi], given the phase signal q, its rate and curvature at the
     start (q0, dq0, ddq0) and at hi (q1, dq1, ddq1), where g(hi) >= 0, and the state there
-    (y, x, ub, vb) with the friction ramp (s1, s2) that led to it: Newton steps from a
-    quintic Hermite guess,
-    safeguarded by the bracket (Numerical Recipes' rtsafe: bisect where Newton would leave it
-    or converges slowly). lam_max: the phase's largest |lam| (how far factors_near may shift
-    the factors). A slip that has just begun has g(0) = 0: bisection finds where the base is
-    seen moving."""
+    (y, x, ub, vb) with the friction ramp (s1, s2) that led to it: Newton steps (secant
+    steps at the decaying law's halts) from a quintic Hermite guess, safeguarded by the
+    bracket (Numerical Recipes' rtsafe: bisect where Newton would leave it or converges
+    slowly), the last one by a Taylor series where it may (taylor_state). lam_max: the phase's
+    largest |lam| (how far factors_near may shift the factors). A slip that has just begun
+    has g(0) = 0: bisection finds where the base is seen moving."""
     sigma = d  # g = sigma q - offset
     if phase == SLIP:
         sigma = -d
@@ -324,6 +324,7 @@ def locate_event(n: ti.template(), nm: ti.template(), pend: ti.template(), lam_c
     step_old = hi
     fac = ti.Matrix.zero(ti.f64, nm, 8)
     t_fac = -1.0  # where fac was taken (none yet)
+    t_last, g_last = -1.0, 0.0  # the last iterate (the decaying law's halts: secant steps)
     for it in range(100):
         # (not under FM3: the creep after a slow breakaway under a rising law is decided
         # at round-off, and these factors round differently)
@@ -344,6 +345,13 @@ def locate_event(n: ti.template(), nm: ti.template(), pend: ti.template(), lam_c
                              a0 + sa * t, sa)
         g = event_g(phase, q, d, F_hold)
         dg = sigma * dq
+        if ti.static(family == DECAYING):
+            # a halt's rate leaves out the change of the ramp collocated for it, so Newton
+            # converges only linearly there: the slope through the last two iterates instead
+            # (the bench's FM3 halts took 4.5 steps, 3.5 with it)
+            if phase == SLIP and t_last >= 0.0 and t != t_last:
+                dg = (g - g_last) / (t - t_last)
+            t_last, g_last = t, g
         if g >= 0.0:
             hi = t
         else:
@@ -357,11 +365,13 @@ def locate_event(n: ti.template(), nm: ti.template(), pend: ti.template(), lam_c
         converged = newton_ok and ti.abs(newton - t) < TIME_TOL
         if hi - lo < TIME_TOL or (converged and g >= 0.0):
             break
-        if ti.static(family == COULOMB):
+        if ti.static(family != RISING) and (family == COULOMB or phase == STICK):
             # near the root, where Newton's own error (g'' step^2 / 2 g', err is twice it) is
             # well below TIME_TOL: the state just past the root by its Taylor series, instead
             # of more steps (the bench's FM1 events took 3.1 steps from a cubic guess, 2.4 from
-            # the quintic, 1.2 with this). Not under FM3: a halt's rate there is not exact
+            # the quintic, 1.2 with this; FM3's breakaways 2.7, then 1.3). Not in FM3's slip,
+            # where a halt's rate is not exact, nor under a rising law, whose creeps are
+            # decided at round-off
             if newton_ok and lam_max * ti.abs(newton - t) < TAYLOR_MAX:
                 ddq, jk = phase_signal_curvature(n, pend, acc_c, floor, bi, m_t, k_p, phase, x_t, acc_t,
                                                  vb_t, sa, 0.0)
