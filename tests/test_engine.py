@@ -417,10 +417,10 @@ def test_factors_shifted_by_the_series_equal_the_factors_computed_afresh(taichi)
 
 @pytest.mark.parametrize("isolator, phase", [("flat", "stick"), ("flat", "slip"), ("pendulum", "slip")])
 def test_an_events_taylor_step_equals_the_closed_form_propagation(taichi, isolator, phase):
-    # locate_event's last step under constant friction takes the state eps past its last
-    # Newton iterate by its Taylor series to eps^2 (taylor_state, |lam| eps < TAYLOR_MAX). The
-    # closed form (advance, with accurate_factors: full precision on tiny steps, tested above)
-    # is the reference. At |lam| eps = TAYLOR_MAX the series' first term left out is
+    # locate_event's last step (under constant friction, and at FM3's breakaways) takes the
+    # state eps past its last Newton iterate by its Taylor series to eps^2 (taylor_state,
+    # |lam| eps < TAYLOR_MAX). The closed form (advance, with accurate_factors: full
+    # precision on tiny steps, tested above) is the reference. At |lam| eps = TAYLOR_MAX the series' first term left out is
     # (1e-5)^3 / 6 ~ 2e-16 of the state: measured 2.8e-16 of its largest entry at most; 1e-15
     # allowed. Each mutant measured: without an eps^2 term the floors are 1.5e-12 to 6e-11
     # off, the modal state 1.2e-11, the base speed 6e-12; without the input's rate in the

@@ -101,7 +101,9 @@ KERNEL_TESTS = ("tests/test_physics_references.py::"
                 "tests/test_engine.py::"
                 "test_rigid_block_under_a_sinusoid_sticks_and_slips_at_the_closed_form_times",
                 "tests/test_engine.py::"
-                "test_fixed_base_sdof_under_a_step_peaks_at_twice_the_static_response")
+                "test_fixed_base_sdof_under_a_step_peaks_at_twice_the_static_response",
+                "tests/test_engine.py::"
+                "test_an_events_taylor_step_equals_the_closed_form_propagation")
 
 # (file, the line as it is, the line as mutated, the bug it stands for)
 KERNEL_MUTANTS = (
@@ -121,6 +123,10 @@ KERNEL_MUTANTS = (
      "2.0 * (F0 - 2.0 * F_mid - F_end) * (inv_tau * inv_tau)", "the quadratic friction ramp's curvature wrong"),
     ("kernels/phases.py", "        g = d * q - F_s", "        g = d * q - 0.5 * F_s",
      "breakaway at half the breakaway force"),
+    ("kernels/phases.py", "        x1[n + i] = x[n + i] + eps * acc[i] + h2 * jk[i]",
+     "        x1[n + i] = x[n + i] + eps * acc[i]", "an event's Taylor step without the floors' jerk"),
+    ("kernels/phases.py", "        jk[i] = acc_c[i, 2 * n] * du", "        jk[i] = 0.0 * du",
+     "the floors' jerk without the rate of their input"),
 )
 
 
