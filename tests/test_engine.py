@@ -420,11 +420,12 @@ def test_an_events_taylor_step_equals_the_closed_form_propagation(taichi, isolat
     # locate_event's last step (under constant friction, and at FM3's breakaways) takes the
     # state eps past its last Newton iterate by its Taylor series to eps^2 (taylor_state,
     # |lam| eps < TAYLOR_MAX). The closed form (advance, with accurate_factors: full
-    # precision on tiny steps, tested above) is the reference. At |lam| eps = TAYLOR_MAX the series' first term left out is
-    # (1e-5)^3 / 6 ~ 2e-16 of the state: measured 2.8e-16 of its largest entry at most; 1e-15
-    # allowed. Each mutant measured: without an eps^2 term the floors are 1.5e-12 to 6e-11
-    # off, the modal state 1.2e-11, the base speed 6e-12; without the input's rate in the
-    # jerk 2e-13 to 1.5e-12, in y'' 2.6e-13 to 7.7e-13; without a pendulum's ground in y' 2e-7.
+    # precision on tiny steps, tested above) is the reference. At |lam| eps = TAYLOR_MAX the
+    # series' first term left out is (1e-5)^3 / 6 ~ 2e-16 of the state: measured 2.8e-16 of
+    # its largest entry at most; 1e-15 allowed. Each mutant measured: without an eps^2 term
+    # the floors are 1.5e-12 to 6e-11 off, the modal state 1.2e-11, the base speed 6e-12;
+    # without the input's rate in the jerk 2e-13 to 1.5e-12, in y'' 2.6e-13 to 7.7e-13;
+    # without a pendulum's ground in y' 2e-7.
     import taichi as ti
     from analysis.buildings import engine_systems
     from kernels.batch import PackedSystems
@@ -460,9 +461,10 @@ def test_an_events_taylor_step_equals_the_closed_form_propagation(taichi, isolat
             for j in ti.static(range(2 * n)):
                 x0[j] = x_in[j]
             # a step of 0: y and the physical state as the engine keeps them, one from the other
+            y0 = modal(n, nm, pend, W, 0, p, x0, ub0, vb0)
             y, x, ub, vb = advance(n, nm, pend, V_c, beta_c, betag_c, floor, 0, m_t, p,
-                                   accurate_factors(nm, lam_c, 0.0), modal(n, nm, pend, W, 0, p, x0, ub0, vb0),
-                                   x0, ub0, vb0, F, 0.0, 0.0, a0, sa, 0.0)
+                                   accurate_factors(nm, lam_c, 0.0), y0, x0, ub0, vb0, F, 0.0, 0.0,
+                                   a0, sa, 0.0)
             acc, ab = rates(n, pend, acc_c, floor, 0, m_t, k_p, p, x, ub, a0, F)
             dab, jk = phase_signal_curvature(n, pend, acc_c, floor, 0, m_t, k_p, p, x, acc, vb, sa, 0.0)
             series = taylor_state(n, nm, pend, lam_c, beta_c, betag_c, p, y, x, acc, jk, ub, vb, ab, dab,
