@@ -146,26 +146,45 @@ def event_g(phase: ti.i32, q: ti.f64, d: ti.f64, F_s: ti.f64) -> ti.f64:
     return g
 
 
+# the quintic guess is sampled at this many points in its segment, so that the guess is its
+# first root: Newton from the segment's end found a later one where the holding force rose
+# past F_s, fell back and rose again inside a segment (an FM3 bench case, 0.012 s late)
+GUESS_SAMPLES = 8
+
+
+@ti.func
+def quintic(c: ti.template(), theta: ti.f64):
+    """The polynomial c[0] + c[1] theta + ... + c[5] theta^5 and its derivative."""
+    p = c[0] + theta * (c[1] + theta * (c[2] + theta * (c[3] + theta * (c[4] + theta * c[5]))))
+    dp = c[1] + theta * (2.0 * c[2] + theta * (3.0 * c[3] + theta * (4.0 * c[4] + theta * 5.0 * c[5])))
+    return p, dp
+
+
 @ti.func
 def hermite_root(g0: ti.f64, dg0: ti.f64, ddg0: ti.f64, g1: ti.f64, dg1: ti.f64, ddg1: ti.f64,
                  tau: ti.f64) -> ti.f64:
-    """A first guess of the event time: the root in (0, tau] of the quintic Hermite
-    interpolant of g (values, rates and curvatures at the ends), by Newton from tau (where
-    g >= 0) on the quintic, kept in (0, tau]."""
+    """A first guess of the event time: the first root in (0, tau] of the quintic Hermite
+    interpolant of g (values, rates and curvatures at the ends; g(tau) >= 0), by Newton
+    from the first of GUESS_SAMPLES points where it is >= 0, kept after the one before."""
     c1, c2 = tau * dg0, 0.5 * tau * tau * ddg0
     A = g1 - (g0 + c1 + c2)
     B = tau * dg1 - (c1 + 2.0 * c2)
     C = tau * tau * ddg1 - 2.0 * c2
-    c3 = 10.0 * A - 4.0 * B + 0.5 * C
-    c4 = -15.0 * A + 7.0 * B - C
-    c5 = 6.0 * A - 3.0 * B + 0.5 * C
-    theta = 1.0
+    c = ti.Vector([g0, c1, c2, 10.0 * A - 4.0 * B + 0.5 * C, -15.0 * A + 7.0 * B - C,
+                   6.0 * A - 3.0 * B + 0.5 * C])
+    below, theta = 1e-3, 1.0
+    for j in range(1, GUESS_SAMPLES):
+        at = j / GUESS_SAMPLES
+        p, dp = quintic(c, at)
+        if p >= 0.0:
+            theta = at
+            break
+        below = at
     for _ in range(8):
-        p = g0 + theta * (c1 + theta * (c2 + theta * (c3 + theta * (c4 + theta * c5))))
-        dp = c1 + theta * (2.0 * c2 + theta * (3.0 * c3 + theta * (4.0 * c4 + theta * 5.0 * c5)))
+        p, dp = quintic(c, theta)
         if dp <= 0.0:
             break
-        theta = ti.min(ti.max(theta - p / dp, 1e-3), 1.0)
+        theta = ti.min(ti.max(theta - p / dp, below), 1.0)
     return theta * tau
 
 

@@ -196,6 +196,29 @@ def test_peaks_agree_with_the_reference_solver_to_3e_4(elcentro30):
         assert res.peaks["transitions"][i] == ref.transitions, CASES[i]
 
 
+def test_a_holding_force_that_dips_inside_a_segment_breaks_away_at_its_first_crossing(elcentro30):
+    # Two of `stickslip bench`'s cases (seed 0) whose holding force reaches F_s, falls back and
+    # reaches it again inside one segment. The event search, from a guess found by Newton
+    # from the segment's end, took the later crossing and missed a slip: FM1 169 transitions
+    # against the reference solver's 171, FM3 148 against 150 and its peaks 2.0e-3 off. The
+    # guess is now the interpolant's first root. Measured: every FM1 event within 1.2e-10 s
+    # of the reference's (5e-10 allowed), FM3's peaks within 1.2e-5 (5e-5 allowed).
+    rec, b = elcentro30, paper_4story()
+    for model, name, mu_d, mu_s, scale in (
+            (FM1, "FM1", 0.06660018013881529, 0.06660018013881529, 1.8960318810450763),
+            (FM3, "FM3", 0.031647787205414515, 0.056716441165737624, 1.4171606032562645)):
+        res = simulate(b, rec.acc, rec.dt, model, mu_d=mu_d, mu_s=mu_s, scale=scale, history=[0])
+        ref = reference_response(b.M_f, b.K_f, b.C_f, b.base_mass, rec.acc * scale, rec.dt, name,
+                                 mu_d, mu_s, 0.0423, 1.0)
+        assert res.peaks["transitions"][0] == ref.transitions, name
+        if model == FM1:
+            np.testing.assert_allclose(event_times(res.histories[0]), [t for t, _ in ref.events],
+                                       rtol=0, atol=5e-10)
+        else:
+            for peak in PEAKS:
+                assert res.peaks[peak][0] == pytest.approx(getattr(ref, peak), rel=5e-5), peak
+
+
 def test_every_fm3_slip_start_is_refined_whatever_the_sign_of_its_round_off(elcentro30):
     # At a slip start the base speed is 0 exactly and its acceleration is round-off. The
     # stiffness rule read the Stribeck law's slope there as 0 whenever that round-off was
