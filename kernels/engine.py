@@ -9,8 +9,9 @@ decided, and the rest of the segment is run from the located state.
 
 Under FM3 the friction force over a slip segment is a collocated quadratic in time
 (kernels/stribeck.py), on slip segments of `rec_split[r]` to a segment (0.01 s at most by
-default), shortened where the Stribeck law is stiff (low speed); under FM1/FM2 it is constant
-and the whole response is exact.
+default), halved where the Stribeck law is stiff (low speed), each of h_s / 2^m starting on a
+multiple of its length (SLIP_LEVELS); under FM1/FM2 it is constant and the whole response is
+exact.
 Peaks: the running maximum of each response at every segment end; where the cubic Hermite
 interpolant of its values and rates at the ends has an extremum that may raise it, the
 segment is kept and, after the run, Newton steps on the exact (closed-form) response find
@@ -26,6 +27,8 @@ models' kernel (a run-time branch) they cost FM1 and FM2 13-14 % of their speed 
 fixed-base building 17 %; a rising law's collocation and creep take a third of the FM3
 kernel's compile time (kernels/batch.py launches each family on its own).
 """
+import math
+
 import taichi as ti
 
 from . import frontend
@@ -56,6 +59,11 @@ RISING_MIN_FRACTION = 1.0 / 4096.0
 # base speed 3e-4 m/s off and its peak 3.0e-3 off the reference solver; with it 8.7e-7 (1.8e-8
 # at 0.5). Without the second the one-storey building of 0.5 s (delta 0.01) was 2.1e-4 off
 RISING_SPEED_CHANGE = 0.2
+# FM3's slip segments are h_s / 2^m, each on a multiple of its length (a dyadic grid), so
+# that their factors are computed once per simulation; m goes from 0 to the level of the
+# shortest, per friction family (the Coulomb models have no slip grid)
+SLIP_LEVELS = {COULOMB: 0, DECAYING: round(-math.log2(MIN_FRACTION)),
+               RISING: round(-math.log2(RISING_MIN_FRACTION))}
 REST_SPEED = 1e-9  # FM3: speeds below this fraction of v_s count as rest in `stiffness`
 CREEP_ROUNDOFF = 1e-13  # a rising law's slip: base speeds below this relative size are round-off
 CREEP_DRIFT = 1e-8  # a creep this slow moves the base 1e-8 of (F_s / m_t) h_s^2 a segment (holding_limit)
@@ -354,17 +362,34 @@ PLAIN_MAX_STOREYS = 8
 
 
 @ti.func
-def phase_factors(nm: ti.template(), fac_phases: ti.template(), p: ti.i32):
-    """Phase p's factors over a segment, an FM3 slip segment and half of one."""
-    full = ti.Matrix.zero(ti.f64, nm, 8)
-    slip = ti.Matrix.zero(ti.f64, nm, 8)
-    half = ti.Matrix.zero(ti.f64, nm, 8)
+def stored_factors(nm: ti.template(), table: ti.template(), which: ti.i32):
+    """The factors in block `which` of a table of them (nm rows a block)."""
+    fac = ti.Matrix.zero(ti.f64, nm, 8)
     for kk in range(nm):
         for c in range(8):
-            full[kk, c] = fac_phases[3 * p * nm + kk, c]
-            slip[kk, c] = fac_phases[(3 * p + 1) * nm + kk, c]
-            half[kk, c] = fac_phases[(3 * p + 2) * nm + kk, c]
-    return full, slip, half
+            fac[kk, c] = table[which * nm + kk, c]
+    return fac
+
+
+@ti.func
+def to_grid(rest: ti.f64, unit: ti.f64) -> ti.f64:
+    """From a point `rest` before the end of a segment (h: a multiple of unit), the time to
+    the next multiple of unit: unit itself on one."""
+    r = rest - unit * ti.floor((rest + TIME_EPS) / unit)
+    if r <= TIME_EPS:
+        r = unit
+    return r
+
+
+@ti.func
+def grid_level(tick: ti.i32, ticks: ti.i32) -> ti.i32:
+    """The coarsest level m whose grid (multiples of h_s / 2^m) holds the point `tick`
+    (counted in the finest level's units, `ticks` of them to h_s)."""
+    level, step = 0, ticks
+    while tick & (step - 1) != 0:
+        step >>= 1
+        level += 1
+    return level
 
 
 @ti.kernel
@@ -413,24 +438,33 @@ def simulate_kernel(
             for c in range(n):
                 C_loc[a, c] = C[bi, a, c]
 
-        # both phases' factors over a segment, an FM3 slip segment and half of one (FM3's
-        # collocation point)
-        fac_phases = ti.Matrix.zero(ti.f64, 6 * nm, 8)
+        # both phases' factors over a segment, and FM3's over the slip segments of its grid
+        # (SLIP_LEVELS), h_s / 2^m for m = 0 to top + 1 (the last: the collocation point of the
+        # shortest)
+        top = ti.static(SLIP_LEVELS[family])
+        ticks = ti.static(2 ** (SLIP_LEVELS[family] + 1))  # the finest grid's units to h_s
+        fac_phases = ti.Matrix.zero(ti.f64, 2 * nm, 8)
+        fac_grid = ti.Matrix.zero(ti.f64, (top + 2) * nm, 8)
         for p in range(2):
             lam_p, V_p, beta_p, betag_p, cv_p, acc_p = load_phase(n, nm, pend, lam, V, beta, beta_g,
                                                                   cv, A, b, bi, p)
-            for which in range(3):
-                length = h
-                if which > 0:
-                    length = h_s / which
-                f = modal_factors(nm, lam_p, length)
-                for kk in range(nm):
-                    for c in range(8):
-                        fac_phases[(3 * p + which) * nm + kk, c] = f[kk, c]
+            f = modal_factors(nm, lam_p, h)
+            for kk in range(nm):
+                for c in range(8):
+                    fac_phases[p * nm + kk, c] = f[kk, c]
+            if ti.static(family != COULOMB):
+                if p == SLIP:
+                    length = h_s
+                    for m in range(top + 2):
+                        f_m = accurate_factors(nm, lam_p, length)
+                        for kk in range(nm):
+                            for c in range(8):
+                                fac_grid[m * nm + kk, c] = f_m[kk, c]
+                        length *= 0.5
         phase = STICK
         lam_c, V_c, beta_c, betag_c, cv_c, acc_c = load_phase(n, nm, pend, lam, V, beta, beta_g, cv,
                                                               A, b, bi, phase)
-        fac_h, fac_s, fac_s2 = phase_factors(nm, fac_phases, phase)
+        fac_h = stored_factors(nm, fac_phases, phase)
         lam_max = largest_rate(nm, lam_c)
         y = ti.Matrix.zero(ti.f64, nm, 2)
         x = ti.Vector.zero(ti.f64, 2 * n)
@@ -510,24 +544,33 @@ def simulate_kernel(
                 a_k, sa = ground_ramp(acc, off, k, sc, dt)
                 done = 0.0
                 events = 0
+                # FM3 slip: where the next segment starts on the grid, in units of its finest
+                # level counted from the segment's start (-1: off the grid, after an event)
+                tick = 0
                 while h - done > TIME_EPS and events <= MAX_EVENTS_PER_SEGMENT:
                     tau = h - done
                     a0 = a_k + sa * (j * h + done)
                     fm3_slip = family != COULOMB and phase == SLIP
-                    fac, fac_mid = fac_h, fac_s2
+                    fac, fac_mid = fac_h, fac_h
+                    level, unit = 0, h_s
                     if fm3_slip:
-                        # FM3's slip segments keep to the grid of h_s: a slip that starts
-                        # inside one runs to the next grid point first (as on a segment of h_s)
-                        lead = tau - h_s * ti.floor((tau + TIME_EPS) / h_s)
-                        if lead <= TIME_EPS:
-                            tau = h_s
-                            fac = fac_s
+                        # FM3's slip segments keep to the grid (SLIP_LEVELS): one starts as
+                        # long as the coarsest level its start lies on, and its factors are
+                        # fac_grid's; a slip that starts off the grid (after an event) runs to
+                        # the grid's next point first, at the level its stiffness allows. The
+                        # old rule, to the next multiple of h_s and then halved, took a fresh
+                        # pair of factors at every halving: FM3 ran 13-21 % slower
+                        if tick < 0:  # back on the grid, at the end of a segment off it?
+                            t_f = ti.round(done * ticks / h_s)
+                            if ti.abs(done - t_f * h_s / ticks) <= TIME_EPS:
+                                tick = ti.cast(t_f, ti.i32)
+                        if tick >= 0:
+                            level = grid_level(tick, ticks)
+                            unit = h_s / 2 ** level
+                            tau = unit
                         else:
-                            tau = lead
-                    if fm3_slip and tau != h_s:
-                        fac = accurate_factors(nm, lam_c, tau)
-                        fac_mid = accurate_factors(nm, lam_c, 0.5 * tau)
-                    elif not fm3_slip and done > 0.0:
+                            tau = to_grid(tau, h_s)
+                    elif done > 0.0:
                         fac = modal_factors(nm, lam_c, tau)
                     if not cached:
                         acc0, ab0 = rates(n, pend, acc_c, floor, bi, m_t, k_p, phase, x, ub, a0, F)
@@ -547,10 +590,18 @@ def simulate_kernel(
                             while ((stiffness(d, vb, ab0, tau, F_d, F_s, vs, dl, v_calm) > STIFFNESS_TAU * m_b
                                     or (fractional and ti.abs(ab0) * tau > RISING_SPEED_CHANGE * ti.abs(vb))
                                     or too_fast) and tau > shortest):
-                                tau *= 0.5
-                                fac = fac_mid  # taken at the old half: this length, bit for bit
-                                fac_mid = accurate_factors(nm, lam_c, 0.5 * tau)
+                                level += 1  # on the grid half as long; off it, to that level's next point
+                                unit *= 0.5
+                                tau = unit
+                                if tick < 0:
+                                    tau = to_grid(h - done, unit)
                                 too_fast = False
+                            if tick >= 0:
+                                fac = stored_factors(nm, fac_grid, level)
+                                fac_mid = stored_factors(nm, fac_grid, level + 1)
+                            else:
+                                fac = accurate_factors(nm, lam_c, tau)
+                                fac_mid = accurate_factors(nm, lam_c, 0.5 * tau)
                             p0 = floor_momentum(n, floor, bi, x)
                             if rising:
                                 creep = creep_speed(vb, F, k_p, ub, p0, a0, tau, m_t)
@@ -681,7 +732,7 @@ def simulate_kernel(
                             y = modal(n, nm, pend, W, bi, phase, x, ub, vb)
                             lam_c, V_c, beta_c, betag_c, cv_c, acc_c = load_phase(
                                 n, nm, pend, lam, V, beta, beta_g, cv, A, b, bi, phase)
-                            fac_h, fac_s, fac_s2 = phase_factors(nm, fac_phases, phase)
+                            fac_h = stored_factors(nm, fac_phases, phase)
                             lam_max = largest_rate(nm, lam_c)
                         if phase == SLIP:
                             F = sliding_force(mdl, d, 0.0, F_d, F_s, vs, dl)
@@ -694,6 +745,9 @@ def simulate_kernel(
                     done += tau
                     if event:
                         events += 1
+                        tick = -1
+                    elif fm3_slip and tick >= 0:
+                        tick += ticks >> level
                     # a history row at every event and every end of a segment of h_s or h (not
                     # at the ends of the shorter ones that FM3's stiff slips are halved into)
                     if slot >= 0 and row < hist.shape[1]:

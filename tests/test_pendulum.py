@@ -322,17 +322,19 @@ def test_rising_law_on_a_rigid_block_follows_the_reference_solver_through_its_re
 
 
 @pytest.mark.parametrize("delta, radius, rel, rel_storey, residual", [
-    (0.001, 2.0, 5e-9, 3e-8, 1e-8), (0.01, math.inf, 5e-6, 5e-7, 5e-7),
-    (0.1, 2.0, 1e-7, 3e-7, 5e-9)], ids=["0.001-pendulum", "0.01-flat", "0.1-pendulum"])
+    (0.001, 2.0, 3e-8, 2e-7, 1e-8), (0.01, math.inf, 1e-6, 1e-8, 1e-7),
+    (0.1, 2.0, 1e-7, 2e-7, 5e-9)], ids=["0.001-pendulum", "0.01-flat", "0.1-pendulum"])
 def test_rising_law_at_small_delta_on_a_one_storey_building_follows_the_reference_solver(
         elcentro, delta, radius, rel, rel_storey, residual):
     # The paper's one-storey building of 0.5 s under all of El Centro, as above: at the
     # smallest delta run and study accept (runs.RISING_LAW_MIN_DELTA) on a pendulum of R = 2 m,
     # at 0.01 on the flat slider and at 0.1 on the pendulum. Both solvers hold a creep too slow
     # to move the base (the engine's holding_limit, the reference's _CREEP_SPEED), each in its
-    # own way. Measured: base peak 1.2e-9, 1.2e-6 and 2.0e-8, the storey's peaks 7.2e-9,
-    # 9.7e-8 and 6.4e-8, residual 3.1e-9, 1.2e-7 and 7.6e-10 m; allowed here a few times
-    # above. Slip segments not halved on the speed the ramp gives (RISING_SPEED_CHANGE): the
+    # own way. Measured: base peak 8.7e-9, 2.5e-7 and 1.7e-8, the storey's peaks 6.8e-8,
+    # 1.8e-9 and 4.5e-8, residual 4.3e-9, 2.5e-8 and 7.7e-10 m; allowed here a few times
+    # above. (With slip segments on the grid of h_s / 2^m, engine.SLIP_LEVELS; before it,
+    # 1.2e-9, 1.2e-6 and 2.0e-8, 7.2e-9, 9.7e-8 and 6.4e-8, 3.1e-9, 1.2e-7 and 7.6e-10 m.
+    # The reference solver gives the same at rtol 1e-12.) Slip segments not halved on the speed the ramp gives (RISING_SPEED_CHANGE): the
     # flat slider's base peak 2.1e-4 off at 0.01. The slip leaving the hold at rest with
     # friction at F_s instead of at v_hold: 5.2e-5 off at 0.1 on the pendulum.
     rec = load_record(str(elcentro), duration=30.0)

@@ -103,7 +103,9 @@ KERNEL_TESTS = ("tests/test_physics_references.py::"
                 "tests/test_engine.py::"
                 "test_fixed_base_sdof_under_a_step_peaks_at_twice_the_static_response",
                 "tests/test_engine.py::"
-                "test_an_events_taylor_step_equals_the_closed_form_propagation")
+                "test_an_events_taylor_step_equals_the_closed_form_propagation",
+                "tests/test_pendulum.py::"
+                "test_engine_creeps_from_a_slow_breakaway_under_a_rising_law[flat-N=0]")
 
 # (file, the line as it is, the line as mutated, the bug it stands for)
 KERNEL_MUTANTS = (
@@ -130,6 +132,8 @@ KERNEL_MUTANTS = (
     ("kernels/engine.py", "                    if raise_peaks(n, peak, q0, dq0, q1, dq1, h):",
      "                    if raise_peaks(n, peak, q0, dq0, q1, dq1, h) and h < 0.0:",
      "the plain segments' loop ignoring a peak inside its segments"),
+    ("kernels/engine.py", "                        tick = -1\n", "                        tick = tick\n",
+     "an FM3 slip that starts after an event inside a segment taken as on the slip grid"),
 )
 
 
