@@ -38,7 +38,7 @@ from .phases import (advance, event_g, floor_moment, floor_momentum, holding_for
                      largest_rate, locate_event, phase_signal, phase_signal_curvature,
                      phase_signal_value, rates)
 from .propagate import accurate_factors, hermite_extremum, load_phase, modal, modal_factors
-from .stribeck import stribeck_ramp
+from .stribeck import speed_rows, stribeck_ramp
 
 OUTPUTS = ("base_disp_max", "top_disp_max", "top_acc_max", "drift_max", "base_disp_residual",
            "slip_time", "transitions", "reversals", "energy_error", "energy_input", "anomalies")
@@ -362,13 +362,22 @@ PLAIN_MAX_STOREYS = 8
 
 
 @ti.func
-def stored_factors(nm: ti.template(), table: ti.template(), which: ti.i32):
-    """The factors in block `which` of a table of them (nm rows a block)."""
-    fac = ti.Matrix.zero(ti.f64, nm, 8)
-    for kk in range(nm):
-        for c in range(8):
-            fac[kk, c] = table[which * nm + kk, c]
-    return fac
+def stored_block(table: ti.template(), which: ti.i32, rows: ti.template(), cols: ti.template()):
+    """Block `which` of a table of (rows, cols) blocks stacked by rows."""
+    block = ti.Matrix.zero(ti.f64, rows, cols)
+    for kk in range(rows):
+        for c in range(cols):
+            block[kk, c] = table[which * rows + kk, c]
+    return block
+
+
+@ti.func
+def store_block(table: ti.template(), which: ti.i32, block: ti.template(), rows: ti.template(),
+                cols: ti.template()):
+    """block into a table as its block `which` (stored_block)."""
+    for kk in range(rows):
+        for c in range(cols):
+            table[which * rows + kk, c] = block[kk, c]
 
 
 @ti.func
@@ -438,33 +447,31 @@ def simulate_kernel(
             for c in range(n):
                 C_loc[a, c] = C[bi, a, c]
 
-        # both phases' factors over a segment, and FM3's over the slip segments of its grid
-        # (SLIP_LEVELS), h_s / 2^m for m = 0 to top + 1 (the last: the collocation point of the
-        # shortest)
+        # both phases' factors over a segment, and over FM3's slip segments on its grid
+        # (SLIP_LEVELS), h_s / 2^m for m = 0 to top, with the base speed's coefficients at
+        # their ends and (one level down) their collocation points
         top = ti.static(SLIP_LEVELS[family])
         ticks = ti.static(2 ** (SLIP_LEVELS[family] + 1))  # the finest grid's units to h_s
         fac_phases = ti.Matrix.zero(ti.f64, 2 * nm, 8)
-        fac_grid = ti.Matrix.zero(ti.f64, (top + 2) * nm, 8)
+        fac_grid = ti.Matrix.zero(ti.f64, (top + 1) * nm, 8)
+        rows_grid = ti.Matrix.zero(ti.f64, (top + 2) * (nm + 3), 2)
         for p in range(2):
             lam_p, V_p, beta_p, betag_p, cv_p, acc_p = load_phase(n, nm, pend, lam, V, beta, beta_g,
                                                                   cv, A, b, bi, p)
-            f = modal_factors(nm, lam_p, h)
-            for kk in range(nm):
-                for c in range(8):
-                    fac_phases[p * nm + kk, c] = f[kk, c]
+            store_block(fac_phases, p, modal_factors(nm, lam_p, h), nm, 8)
             if ti.static(family != COULOMB):
                 if p == SLIP:
                     length = h_s
                     for m in range(top + 2):
                         f_m = accurate_factors(nm, lam_p, length)
-                        for kk in range(nm):
-                            for c in range(8):
-                                fac_grid[m * nm + kk, c] = f_m[kk, c]
+                        if m <= top:
+                            store_block(fac_grid, m, f_m, nm, 8)
+                        store_block(rows_grid, m, speed_rows(nm, pend, f_m, cv_p, beta_p, betag_p), nm + 3, 2)
                         length *= 0.5
         phase = STICK
         lam_c, V_c, beta_c, betag_c, cv_c, acc_c = load_phase(n, nm, pend, lam, V, beta, beta_g, cv,
                                                               A, b, bi, phase)
-        fac_h = stored_factors(nm, fac_phases, phase)
+        fac_h = stored_block(fac_phases, phase, nm, 8)
         lam_max = largest_rate(nm, lam_c)
         y = ti.Matrix.zero(ti.f64, nm, 2)
         x = ti.Vector.zero(ti.f64, 2 * n)
@@ -551,7 +558,7 @@ def simulate_kernel(
                     tau = h - done
                     a0 = a_k + sa * (j * h + done)
                     fm3_slip = family != COULOMB and phase == SLIP
-                    fac, fac_mid = fac_h, fac_h
+                    fac = fac_h
                     level, unit = 0, h_s
                     if fm3_slip:
                         # FM3's slip segments keep to the grid (SLIP_LEVELS): one starts as
@@ -596,18 +603,23 @@ def simulate_kernel(
                                 if tick < 0:
                                     tau = to_grid(h - done, unit)
                                 too_fast = False
+                            rows_mid = ti.Matrix.zero(ti.f64, nm + 3, 2)
+                            rows_end = ti.Matrix.zero(ti.f64, nm + 3, 2)
                             if tick >= 0:
-                                fac = stored_factors(nm, fac_grid, level)
-                                fac_mid = stored_factors(nm, fac_grid, level + 1)
+                                fac = stored_block(fac_grid, level, nm, 8)
+                                rows_mid = stored_block(rows_grid, level + 1, nm + 3, 2)
+                                rows_end = stored_block(rows_grid, level, nm + 3, 2)
                             else:
                                 fac = accurate_factors(nm, lam_c, tau)
-                                fac_mid = accurate_factors(nm, lam_c, 0.5 * tau)
+                                rows_mid = speed_rows(nm, pend, accurate_factors(nm, lam_c, 0.5 * tau), cv_c,
+                                                      beta_c, betag_c)
+                                rows_end = speed_rows(nm, pend, fac, cv_c, beta_c, betag_c)
                             p0 = floor_momentum(n, floor, bi, x)
                             if rising:
                                 creep = creep_speed(vb, F, k_p, ub, p0, a0, tau, m_t)
-                            s1, s2, slid, v_end = stribeck_ramp(nm, pend, rising, cv_c, beta_c, betag_c,
-                                                                fac_mid, fac, y, p0, vb, F, a0, sa, tau,
-                                                                m_t, d, F_d, F_s, vs, dl, F_N, 0, dF)
+                            s1, s2, slid, v_end = stribeck_ramp(nm, pend, rising, rows_mid, rows_end, y, p0, vb,
+                                                                F, a0, sa, tau, m_t, d, F_d, F_s, vs, dl,
+                                                                F_N, 0, dF)
                             # and again on the speed the ramp gives at the end: at delta 0.01 a
                             # slip at 1e-4 m/s, barely slowing, got a ramp that halted it there
                             # (a spurious root: the law is nearly flat in the log speed), and
@@ -732,7 +744,7 @@ def simulate_kernel(
                             y = modal(n, nm, pend, W, bi, phase, x, ub, vb)
                             lam_c, V_c, beta_c, betag_c, cv_c, acc_c = load_phase(
                                 n, nm, pend, lam, V, beta, beta_g, cv, A, b, bi, phase)
-                            fac_h = stored_factors(nm, fac_phases, phase)
+                            fac_h = stored_block(fac_phases, phase, nm, 8)
                             lam_max = largest_rate(nm, lam_c)
                         if phase == SLIP:
                             F = sliding_force(mdl, d, 0.0, F_d, F_s, vs, dl)

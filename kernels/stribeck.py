@@ -10,7 +10,7 @@ the log speed at the two points instead of the forces (`rising_collocation`).
 import taichi as ti
 
 from .friction import stribeck_force
-from .propagate import cmul, ground_forcing, modal_advance, real_dot
+from .propagate import cmul
 
 NEWTON_ITERATIONS = 12
 # the decaying law's collocation stops once the residual is below COLLOCATION_TOL F_N, after
@@ -31,26 +31,44 @@ def ramp(F0: ti.f64, F_mid: ti.f64, F_end: ti.f64, inv_tau: ti.f64):
 
 
 @ti.func
-def speed_affine(nm: ti.template(), pend: ti.template(), fac, cv_c: ti.template(),
-                 beta_c: ti.template(), betag_c: ti.template(), y0, p0: ti.f64, vb0: ti.f64,
-                 F0: ti.f64, a0: ti.f64, sa: ti.f64, t: ti.f64, m_t: ti.f64):
-    """The base speed after t of slip as A + B1 s1 + B2 s2: on a flat slider from the
-    momentum balance (kernels/phases.py), p0 = (M_f r)^T u' at the start; on a pendulum
-    read off the modal state (cv: the base speed's row of V)."""
-    y_const = modal_advance(nm, fac, beta_c, y0, F0, 0.0, 0.0)
-    if ti.static(pend):
-        y_const += ground_forcing(nm, fac, betag_c, a0, sa)
-    p = real_dot(nm, cv_c, y_const)
-    p1, p2 = 0.0, 0.0  # d(2 Re(cv . y)) / ds1, / ds2
+def speed_rows(nm: ti.template(), pend: ti.template(), fac, cv_c: ti.template(), beta_c: ti.template(),
+               betag_c: ti.template()):
+    """The base speed's coefficients after a slip of the factors' length t (kernels/modal.py:
+    cv, the base speed's row of V), as an (nm + 3, 2) matrix: the rows r_k = cv_k e^(lam_k t)
+    of the modal start (2 Re(r . y0)), then (c_F, c_a), (c_s, 0) and (p1, p2): the start's
+    force F0 through E1, a pendulum's ground a0 and its slope sa through beta_g E1 and E2, and
+    the ramp's s1 and s2 through E2 and 2 E3. They depend on t alone: FM3's slip grid keeps
+    them per level (kernels/engine.py)."""
+    rows = ti.Matrix.zero(ti.f64, nm + 3, 2)
     for k in range(nm):
-        b2 = cmul(beta_c[k, 0], beta_c[k, 1], fac[k, 4], fac[k, 5])
-        b3 = cmul(beta_c[k, 0], beta_c[k, 1], fac[k, 6], fac[k, 7])
-        p1 += 2.0 * (cv_c[k, 0] * b2[0] - cv_c[k, 1] * b2[1])
-        p2 += 4.0 * (cv_c[k, 0] * b3[0] - cv_c[k, 1] * b3[1])
-    A, B1, B2 = p, p1, p2
+        r = cmul(cv_c[k, 0], cv_c[k, 1], fac[k, 0], fac[k, 1])
+        rows[k, 0], rows[k, 1] = r[0], r[1]
+        cb = cmul(cv_c[k, 0], cv_c[k, 1], beta_c[k, 0], beta_c[k, 1])
+        rows[nm, 0] += 2.0 * (cb[0] * fac[k, 2] - cb[1] * fac[k, 3])
+        rows[nm + 2, 0] += 2.0 * (cb[0] * fac[k, 4] - cb[1] * fac[k, 5])
+        rows[nm + 2, 1] += 4.0 * (cb[0] * fac[k, 6] - cb[1] * fac[k, 7])
+        if ti.static(pend):
+            cg = cmul(cv_c[k, 0], cv_c[k, 1], betag_c[k, 0], betag_c[k, 1])
+            rows[nm, 1] += 2.0 * (cg[0] * fac[k, 2] - cg[1] * fac[k, 3])
+            rows[nm + 1, 0] += 2.0 * (cg[0] * fac[k, 4] - cg[1] * fac[k, 5])
+    return rows
+
+
+@ti.func
+def speed_affine(nm: ti.template(), pend: ti.template(), rows, y0, p0: ti.f64, vb0: ti.f64,
+                 F0: ti.f64, a0: ti.f64, sa: ti.f64, t: ti.f64, m_t: ti.f64):
+    """The base speed after t of slip as A + B1 s1 + B2 s2 (rows: speed_rows at t): on a
+    flat slider from the momentum balance (kernels/phases.py), p0 = (M_f r)^T u' at the
+    start, p the floors' momentum at t; on a pendulum read off the modal state."""
+    p = rows[nm, 0] * F0
+    if ti.static(pend):
+        p += rows[nm, 1] * a0 + rows[nm + 1, 0] * sa
+    for k in range(nm):
+        p += 2.0 * (rows[k, 0] * y0[k, 0] - rows[k, 1] * y0[k, 1])
+    A, B1, B2 = p, rows[nm + 2, 0], rows[nm + 2, 1]
     if ti.static(not pend):
         A = vb0 - (p - p0 + F0 * t) / m_t - (a0 * t + 0.5 * sa * t * t)
-        B1, B2 = -(p1 + 0.5 * t * t) / m_t, -(p2 + t ** 3 / 3.0) / m_t
+        B1, B2 = -(B1 + 0.5 * t * t) / m_t, -(B2 + t ** 3 / 3.0) / m_t
     return A, B1, B2
 
 
@@ -170,9 +188,8 @@ def first_guess(d: ti.f64, F: ti.f64, v: ti.f64, F_d: ti.f64, F_s: ti.f64, vs: t
 
 
 @ti.func
-def stribeck_ramp(nm: ti.template(), pend: ti.template(), rising: ti.template(), cv_c: ti.template(),
-                  beta_c: ti.template(), betag_c: ti.template(), fac_mid, fac_end, y0, p0: ti.f64,
-                  vb0: ti.f64, F0: ti.f64, a0: ti.f64, sa: ti.f64, tau: ti.f64, m_t: ti.f64,
+def stribeck_ramp(nm: ti.template(), pend: ti.template(), rising: ti.template(), rows_mid, rows_end,
+                  y0, p0: ti.f64, vb0: ti.f64, F0: ti.f64, a0: ti.f64, sa: ti.f64, tau: ti.f64, m_t: ti.f64,
                   d: ti.f64, F_d: ti.f64, F_s: ti.f64, vs: ti.f64, dl: ti.f64, F_N: ti.f64,
                   halting: ti.i32, dF_guess: ti.f64):
     """(s1, s2, slid, v_end): the collocated friction ramp over a slip segment of length tau,
@@ -180,11 +197,9 @@ def stribeck_ramp(nm: ti.template(), pend: ti.template(), rising: ti.template(),
     False when the base would halt inside the segment (an event for the caller). With
     halting = 1 the segment ends at the halt: F(tau) = d F_s. Under a rising law (F_s < F_d:
     the template rising, the kernel's friction family) Newton runs in the law's variable
-    instead (rising_collocation)."""
-    Am, B1m, B2m = speed_affine(nm, pend, fac_mid, cv_c, beta_c, betag_c, y0, p0, vb0, F0, a0, sa,
-                                0.5 * tau, m_t)
-    Ae, B1e, B2e = speed_affine(nm, pend, fac_end, cv_c, beta_c, betag_c, y0, p0, vb0, F0, a0, sa,
-                                tau, m_t)
+    instead (rising_collocation). rows_mid, rows_end: speed_rows at tau / 2 and tau."""
+    Am, B1m, B2m = speed_affine(nm, pend, rows_mid, y0, p0, vb0, F0, a0, sa, 0.5 * tau, m_t)
+    Ae, B1e, B2e = speed_affine(nm, pend, rows_end, y0, p0, vb0, F0, a0, sa, tau, m_t)
     # d(speed)/d(F_mid), d(speed)/d(F_end) through (s1, s2)
     inv_tau = 1.0 / tau
     jm_m, jm_e = (4.0 * B1m - 4.0 * B2m * inv_tau) * inv_tau, (-B1m + 2.0 * B2m * inv_tau) * inv_tau
