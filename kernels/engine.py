@@ -393,7 +393,7 @@ def to_grid(rest: ti.f64, unit: ti.f64) -> ti.f64:
 @ti.func
 def grid_level(tick: ti.i32, ticks: ti.i32) -> ti.i32:
     """The coarsest level m whose grid (multiples of h_s / 2^m) holds the point `tick`
-    (counted in the finest level's units, `ticks` of them to h_s)."""
+    (counted in the shortest segments, `ticks` of them to h_s)."""
     level, step = 0, ticks
     while tick & (step - 1) != 0:
         step >>= 1
@@ -451,7 +451,7 @@ def simulate_kernel(
         # (SLIP_LEVELS), h_s / 2^m for m = 0 to top, with the base speed's coefficients at
         # their ends and (one level down) their collocation points
         top = ti.static(SLIP_LEVELS[family])
-        ticks = ti.static(2 ** (SLIP_LEVELS[family] + 1))  # the finest grid's units to h_s
+        ticks = ti.static(2 ** SLIP_LEVELS[family])  # the shortest segments to h_s
         fac_phases = ti.Matrix.zero(ti.f64, 2 * nm, 8)
         fac_grid = ti.Matrix.zero(ti.f64, (top + 1) * nm, 8)
         rows_grid = ti.Matrix.zero(ti.f64, (top + 2) * (nm + 3), 2)
@@ -551,8 +551,8 @@ def simulate_kernel(
                 a_k, sa = ground_ramp(acc, off, k, sc, dt)
                 done = 0.0
                 events = 0
-                # FM3 slip: where the next segment starts on the grid, in units of its finest
-                # level counted from the segment's start (-1: off the grid, after an event)
+                # FM3 slip: where the next segment starts on the grid, in units of its shortest
+                # segment counted from the segment's start (-1: off the grid, after an event)
                 tick = 0
                 while h - done > TIME_EPS and events <= MAX_EVENTS_PER_SEGMENT:
                     tau = h - done

@@ -186,15 +186,6 @@ def ground_forcing(nm: ti.template(), fac, betag_c: ti.template(), a0: ti.f64, s
 
 
 @ti.func
-def real_dot(n: ti.template(), c: ti.template(), y) -> ti.f64:
-    """2 Re(c . y): a physical functional of the modal state."""
-    s = 0.0
-    for k in ti.static(range(n)):
-        s += 2.0 * (c[k, 0] * y[k, 0] - c[k, 1] * y[k, 1])
-    return s
-
-
-@ti.func
 def physical(n: ti.template(), V_c: ti.template(), y):
     """x = 2 Re(V y)."""
     x = ti.Vector.zero(ti.f64, 2 * n)
