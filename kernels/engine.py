@@ -812,6 +812,10 @@ def refine_kernel(
         for e in range(cand_len[i]):
             c = ti.cast(cand[i, e, 0], ti.i32)
             col = ti.min(c, 3)
+            # drop_candidates' rule against the run's peak: a row whose interpolant's extremum
+            # is PEAK_MARGIN below it cannot raise it
+            if ti.abs(cand[i, e, 1]) < (1.0 - PEAK_MARGIN) * out[i, col]:
+                continue
             t_x, tau = cand[i, e, 2], cand[i, e, 3]
             phase = ti.cast(cand[i, e, 4], ti.i32)
             ub, vb, F, s1, s2 = cand[i, e, 5], cand[i, e, 6], cand[i, e, 7], cand[i, e, 8], cand[i, e, 9]
