@@ -155,6 +155,13 @@ def may_peak_inside(peak: ti.f64, q0: ti.f64, dq0: ti.f64, q1: ti.f64, dq1: ti.f
 
 
 @ti.func
+def cannot_raise(value: ti.f64, peak: ti.f64) -> bool:
+    """Whether an interpolant's extremum `value` is PEAK_MARGIN below a peak: the true
+    extremum, within 1.3e-3 of it, cannot raise that peak."""
+    return ti.abs(value) < (1.0 - PEAK_MARGIN) * peak
+
+
+@ti.func
 def interior_peak(peak: ti.f64, q0: ti.f64, dq0: ti.f64, q1: ti.f64, dq1: ti.f64, tau: ti.f64):
     """theta in (0, 1): where the cubic Hermite interpolant of q and its rate at the ends has
     an interior extremum that may raise the running max (-1: none; the exact response is then
@@ -164,7 +171,7 @@ def interior_peak(peak: ti.f64, q0: ti.f64, dq0: ti.f64, q1: ti.f64, dq1: ti.f64
     theta, value = -1.0, 0.0
     if may_peak_inside(peak, q0, dq0, q1, dq1, tau):
         theta, value = hermite_extremum(q0, dq0, q1, dq1, tau)
-        if ti.abs(value) < (1.0 - PEAK_MARGIN) * peak:
+        if cannot_raise(value, peak):
             theta = -1.0
     return theta, value
 
@@ -192,7 +199,7 @@ def drop_candidates(cand: ti.template(), i: ti.i32, peak: ti.template(), count: 
     kept = 0
     for e in range(count):
         c = ti.cast(cand[i, e, 0], ti.i32)
-        if ti.abs(cand[i, e, 1]) >= (1.0 - PEAK_MARGIN) * peak[c]:
+        if not cannot_raise(cand[i, e, 1], peak[c]):
             for f in range(cand.shape[2]):
                 cand[i, kept, f] = cand[i, e, f]
             kept += 1
@@ -812,9 +819,7 @@ def refine_kernel(
         for e in range(cand_len[i]):
             c = ti.cast(cand[i, e, 0], ti.i32)
             col = ti.min(c, 3)
-            # drop_candidates' rule against the run's peak: a row whose interpolant's extremum
-            # is PEAK_MARGIN below it cannot raise it
-            if ti.abs(cand[i, e, 1]) < (1.0 - PEAK_MARGIN) * out[i, col]:
+            if cannot_raise(cand[i, e, 1], out[i, col]):  # against the run's final peak
                 continue
             t_x, tau = cand[i, e, 2], cand[i, e, 3]
             phase = ti.cast(cand[i, e, 4], ti.i32)

@@ -134,8 +134,8 @@ KERNEL_MUTANTS = (
      "the plain segments' loop ignoring a peak inside its segments"),
     ("kernels/engine.py", "                        tick = -1\n", "                        tick = tick\n",
      "an FM3 slip that starts after an event inside a segment taken as on the slip grid"),
-    ("kernels/engine.py", "            if ti.abs(cand[i, e, 1]) < (1.0 - PEAK_MARGIN) * out[i, col]:",
-     "            if ti.abs(cand[i, e, 1]) < (1.0 + PEAK_MARGIN) * out[i, col]:",
+    ("kernels/engine.py", "            if cannot_raise(cand[i, e, 1], out[i, col]):",
+     "            if not cannot_raise(cand[i, e, 1], out[i, col]):",
      "the peak search skipping the rows that may raise a peak"),
 )
 
