@@ -120,6 +120,22 @@ def launch_order(n_sim: int) -> np.ndarray:
     return np.random.default_rng(0).permutation(n_sim)
 
 
+# Taichi's CPU threads take a parallel loop in blocks of this many iterations, each thread a
+# fixed share of the blocks (taichi 1.7.4; measured: a loop of up to 512 equal iterations runs
+# on one of two threads, one of 1 000 on both)
+TAICHI_CPU_BLOCK = 512
+
+
+def launch_workers(n_sim: int) -> int:
+    """The simulation kernel's workers (its parallel loop), each taking the next simulation
+    from a shared counter until none is left: enough for every CPU thread to get a block of
+    them, and on a GPU one per simulation. With the loop over the simulations themselves,
+    a core that the shared machine slowed kept its fixed share while the other sat idle (3-7 %
+    of a launch), and a launch of up to 512 simulations ran on one core."""
+    from taichi.lang import impl
+    return max(n_sim, 2 * TAICHI_CPU_BLOCK * impl.current_cfg().cpu_max_num_threads)
+
+
 def history_columns(n_storeys: int) -> list[str]:
     floors = range(1, max(n_storeys, 1) + 1)
     return (list(HISTORY) + [f"floor_disp_{i}" for i in floors]
@@ -148,7 +164,8 @@ def _launch(systems: PackedSystems, records: PackedRecords, per_record: np.ndarr
     cand_len = np.zeros(len(slots), dtype=np.int32)
     simulate_kernel(nd, nm, systems.isolator, family, float(g), *systems.arrays,
                     records.acc, records.offset, records.length, records.dt, per_record, fm3_split,
-                    *sims, slots, out, hist, hist_len, cand, cand_len)
+                    *sims, slots, out, hist, hist_len, cand, cand_len, np.zeros(1, dtype=np.int32),
+                    launch_workers(len(slots)))
     m_b, m_t, k_p, A, b, lam, V, W, beta, beta_g, cv, floor, K, C = systems.arrays
     building, model = sims[:2]
     refine_kernel(nd, nm, systems.isolator, m_t, k_p, A, b, lam, V, beta, beta_g, cv, floor,

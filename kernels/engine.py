@@ -423,379 +423,388 @@ def simulate_kernel(
         v_s: ti.types.ndarray(), delta: ti.types.ndarray(), rec: ti.types.ndarray(),
         scale: ti.types.ndarray(), hist_slot: ti.types.ndarray(),
         out: ti.types.ndarray(), hist: ti.types.ndarray(), hist_len: ti.types.ndarray(),
-        cand: ti.types.ndarray(), cand_len: ti.types.ndarray()):
-    for i in range(model.shape[0]):
-        mdl = model[i]
-        bi = building[i]
-        m_b, m_t, k_p = m_b_of[bi], m_t_of[bi], k_p_of[bi]
-        F_N = m_t * g
-        F_d = mu_d[i] * F_N
-        F_s = breakaway_force(mdl, mu_d[i], mu_s[i], F_N)
-        vs, dl = v_s[i], delta[i]
-        r = rec[i]
-        sc = scale[i]
-        dt = rec_dt[r]
-        substeps = rec_substeps[r]
-        h = dt / substeps
-        h_s = h / rec_split[r]  # FM3's slip segments: its collocation needs them shorter
-        rising = ti.static(family == RISING)  # Constantinou's law: friction rising with speed
-        fractional = rising and dl < 1.0  # friction rises as a fractional power of the speed
-        v_hold, F_hold = holding_limit(fractional, F_d, F_s, vs, dl, m_t, h_s)
-        shortest = MIN_FRACTION * h_s
-        v_calm = calm_speed(F_d, F_s, vs, dl, m_b, h_s)
-        if fractional:
-            shortest = RISING_MIN_FRACTION * h_s
-        off = rec_off[r]
-        top_row = ti.Vector.zero(ti.f64, 2 * n)
-        C_loc = ti.Matrix.zero(ti.f64, n, n)
-        for j in range(2 * n):
-            top_row[j] = A[bi, STICK, 2 * n - 1, j]
-        for a in range(n):
-            for c in range(n):
-                C_loc[a, c] = C[bi, a, c]
+        cand: ti.types.ndarray(), cand_len: ti.types.ndarray(), queue: ti.types.ndarray(),
+        workers: ti.i32):
+    # each worker takes the next simulation from the queue until none is left: Taichi's CPU
+    # threads take fixed shares of a loop (kernels/batch.py, launch_workers)
+    for _w in range(workers):
+        while True:
+            i = ti.atomic_add(queue[0], 1)
+            if i >= model.shape[0]:
+                break
+            mdl = model[i]
+            bi = building[i]
+            m_b, m_t, k_p = m_b_of[bi], m_t_of[bi], k_p_of[bi]
+            F_N = m_t * g
+            F_d = mu_d[i] * F_N
+            F_s = breakaway_force(mdl, mu_d[i], mu_s[i], F_N)
+            vs, dl = v_s[i], delta[i]
+            r = rec[i]
+            sc = scale[i]
+            dt = rec_dt[r]
+            substeps = rec_substeps[r]
+            h = dt / substeps
+            h_s = h / rec_split[r]  # FM3's slip segments: its collocation needs them shorter
+            rising = ti.static(family == RISING)  # Constantinou's law: friction rising with speed
+            fractional = rising and dl < 1.0  # friction rises as a fractional power of the speed
+            v_hold, F_hold = holding_limit(fractional, F_d, F_s, vs, dl, m_t, h_s)
+            shortest = MIN_FRACTION * h_s
+            v_calm = calm_speed(F_d, F_s, vs, dl, m_b, h_s)
+            if fractional:
+                shortest = RISING_MIN_FRACTION * h_s
+            off = rec_off[r]
+            top_row = ti.Vector.zero(ti.f64, 2 * n)
+            C_loc = ti.Matrix.zero(ti.f64, n, n)
+            for j in range(2 * n):
+                top_row[j] = A[bi, STICK, 2 * n - 1, j]
+            for a in range(n):
+                for c in range(n):
+                    C_loc[a, c] = C[bi, a, c]
 
-        # both phases' factors over a segment, and over FM3's slip segments on its grid
-        # (SLIP_LEVELS), h_s / 2^m for m = 0 to top, with the base speed's coefficients at
-        # their ends and (one level down) their collocation points
-        top = ti.static(SLIP_LEVELS[family])
-        ticks = ti.static(2 ** SLIP_LEVELS[family])  # the shortest segments to h_s
-        fac_phases = ti.Matrix.zero(ti.f64, 2 * nm, 8)
-        fac_grid = ti.Matrix.zero(ti.f64, (top + 1) * nm, 8)
-        rows_grid = ti.Matrix.zero(ti.f64, (top + 2) * (nm + 3), 2)
-        for p in range(2):
-            lam_p, V_p, beta_p, betag_p, cv_p, acc_p = load_phase(n, nm, pend, lam, V, beta, beta_g,
-                                                                  cv, A, b, bi, p)
-            store_block(fac_phases, p, modal_factors(nm, lam_p, h), nm, 8)
-            if ti.static(family != COULOMB):
-                if p == SLIP:
-                    length = h_s
-                    for m in range(top + 2):
-                        f_m = accurate_factors(nm, lam_p, length)
-                        if m <= top:
-                            store_block(fac_grid, m, f_m, nm, 8)
-                        store_block(rows_grid, m, speed_rows(nm, pend, f_m, cv_p, beta_p, betag_p), nm + 3, 2)
-                        length *= 0.5
-        phase = STICK
-        lam_c, V_c, beta_c, betag_c, cv_c, acc_c = load_phase(n, nm, pend, lam, V, beta, beta_g, cv,
-                                                              A, b, bi, phase)
-        fac_h = stored_block(fac_phases, phase, nm, 8)
-        lam_max = largest_rate(nm, lam_c)
-        y = ti.Matrix.zero(ti.f64, nm, 2)
-        x = ti.Vector.zero(ti.f64, 2 * n)
-        ub, vb, d, F = 0.0, 0.0, 0.0, 0.0  # F: friction force (in stick: the holding force)
-        dF = 0.0  # dF/dt at the end of the last slip segment: FM3's first guess for the next
-        peak = ti.Vector.zero(ti.f64, n + 3)  # |ub|, |u_top|, |a_top|, |drift| of each storey
-        energy = ti.Vector.zero(ti.f64, 3)  # input, viscous, friction
-        slip_time = 0.0
-        transitions, reversals, anomalies = 0, 0, 0
-        cached = False  # segment-start rates, responses and powers carried over
-        acc0, ab0 = ti.Vector.zero(ti.f64, n), 0.0
-        mom0, dmom0 = 0.0, 0.0  # momentum in the input power, and its rate
-        q0, dq0 = ti.Vector.zero(ti.f64, n + 3), ti.Vector.zero(ti.f64, n + 3)
-        P0, dP0 = ti.Vector.zero(ti.f64, 3), ti.Vector.zero(ti.f64, 3)
-        n_cand = 0  # segments kept for refine_kernel (cand[i, :n_cand])
-        slot = hist_slot[i]
-        row = 0
-        if slot >= 0:
-            hist[slot, 0, 1] = sc * acc[off]
-            row = 1
+            # both phases' factors over a segment, and over FM3's slip segments on its grid
+            # (SLIP_LEVELS), h_s / 2^m for m = 0 to top, with the base speed's coefficients at
+            # their ends and (one level down) their collocation points
+            top = ti.static(SLIP_LEVELS[family])
+            ticks = ti.static(2 ** SLIP_LEVELS[family])  # the shortest segments to h_s
+            fac_phases = ti.Matrix.zero(ti.f64, 2 * nm, 8)
+            fac_grid = ti.Matrix.zero(ti.f64, (top + 1) * nm, 8)
+            rows_grid = ti.Matrix.zero(ti.f64, (top + 2) * (nm + 3), 2)
+            for p in range(2):
+                lam_p, V_p, beta_p, betag_p, cv_p, acc_p = load_phase(n, nm, pend, lam, V, beta, beta_g,
+                                                                      cv, A, b, bi, p)
+                store_block(fac_phases, p, modal_factors(nm, lam_p, h), nm, 8)
+                if ti.static(family != COULOMB):
+                    if p == SLIP:
+                        length = h_s
+                        for m in range(top + 2):
+                            f_m = accurate_factors(nm, lam_p, length)
+                            if m <= top:
+                                store_block(fac_grid, m, f_m, nm, 8)
+                            store_block(rows_grid, m, speed_rows(nm, pend, f_m, cv_p, beta_p, betag_p), nm + 3, 2)
+                            length *= 0.5
+            phase = STICK
+            lam_c, V_c, beta_c, betag_c, cv_c, acc_c = load_phase(n, nm, pend, lam, V, beta, beta_g, cv,
+                                                                  A, b, bi, phase)
+            fac_h = stored_block(fac_phases, phase, nm, 8)
+            lam_max = largest_rate(nm, lam_c)
+            y = ti.Matrix.zero(ti.f64, nm, 2)
+            x = ti.Vector.zero(ti.f64, 2 * n)
+            ub, vb, d, F = 0.0, 0.0, 0.0, 0.0  # F: friction force (in stick: the holding force)
+            dF = 0.0  # dF/dt at the end of the last slip segment: FM3's first guess for the next
+            peak = ti.Vector.zero(ti.f64, n + 3)  # |ub|, |u_top|, |a_top|, |drift| of each storey
+            energy = ti.Vector.zero(ti.f64, 3)  # input, viscous, friction
+            slip_time = 0.0
+            transitions, reversals, anomalies = 0, 0, 0
+            cached = False  # segment-start rates, responses and powers carried over
+            acc0, ab0 = ti.Vector.zero(ti.f64, n), 0.0
+            mom0, dmom0 = 0.0, 0.0  # momentum in the input power, and its rate
+            q0, dq0 = ti.Vector.zero(ti.f64, n + 3), ti.Vector.zero(ti.f64, n + 3)
+            P0, dP0 = ti.Vector.zero(ti.f64, 3), ti.Vector.zero(ti.f64, 3)
+            n_cand = 0  # segments kept for refine_kernel (cand[i, :n_cand])
+            slot = hist_slot[i]
+            row = 0
+            if slot >= 0:
+                hist[slot, 0, 1] = sc * acc[off]
+                row = 1
 
-        k, j = 0, 0  # the segment: the j-th of record step k's substeps
-        n_steps = rec_len[r] - 1
-        # a plain segment's end as the plain loop computed it before it found more there: the
-        # general loop goes on from it
-        handed = False
-        y1, x1, ub1, vb1 = y, x, 0.0, 0.0
-        acc1, ab1 = acc0, 0.0
-        sig0, dsig0, sig1, dsig1 = 0.0, 0.0, 0.0, 0.0
-        while k < n_steps:
-            # Plain segments: a whole segment in a phase with a known force (PLAIN_PHASES),
-            # from a start whose rates are known, with no event, graze or peak inside: most of
-            # a run. Their own loop, the phase a compile-time constant, runs them 1.3 to 1.8
-            # times as fast as the general loop below (README, Engine: Speed); where a segment
-            # is more, its end goes to the general loop (handed).
-            for ph in ti.static(PLAIN_PHASES[family] if n <= PLAIN_MAX_STOREYS else ()):
-                while cached and phase == ph and k < n_steps:
-                    if ti.static(ph == SLIP):
-                        if vb == 0.0:  # a slip from rest (the general loop's graze rule)
-                            break
-                    a_k, sa = ground_ramp(acc, off, k, sc, dt)
-                    a0 = a_k + sa * (j * h)
-                    a1 = a0 + sa * h
-                    y1, x1, ub1, vb1 = advance(n, nm, pend, V_c, beta_c, betag_c, floor, bi, m_t, ph, fac_h, y, x,
-                                               ub, vb, F, 0.0, 0.0, a0, sa, h)
-                    acc1, ab1 = rates(n, pend, acc_c, floor, bi, m_t, k_p, ph, x1, ub1, a1, F)
-                    sig0, dsig0 = phase_signal(n, pend, floor, bi, m_b, k_p, ph, x, acc0, ub, vb, ab0, a0, sa)
-                    sig1, dsig1 = phase_signal(n, pend, floor, bi, m_b, k_p, ph, x1, acc1, ub1, vb1, ab1, a1, sa)
-                    handed = True
-                    d1 = d
-                    if ti.static(ph == STICK):
-                        d1 = 1.0 if sig1 > 0.0 else -1.0
-                    if event_g(ph, sig1, d1, F_hold) >= 0.0:
-                        break
-                    theta, _ = interior_approach(ph, sig0, dsig0, sig1, dsig1, d, F_hold, h)
-                    if theta > 0.0:
-                        break
-                    q1, dq1 = responses(n, top_row, x1, acc1, ub1, vb1)
-                    if raise_peaks(n, peak, q0, dq0, q1, dq1, h):
-                        break
-                    handed = False
-                    if j == 0:  # a record sample: the input power's rate has a new slope
-                        dP0[0] = -(sa * mom0 + a0 * dmom0)
-                    P1, dP1, mom1, dmom1 = powers(n, floor, bi, C_loc, m_t, ph, x1, acc1, ab1, a1, sa, vb1, F, 0.0)
-                    energy += energy_over(h, P0, dP0, P1, dP1)
-                    acc0, ab0, q0, dq0, P0, dP0, mom0, dmom0 = acc1, ab1, q1, dq1, P1, dP1, mom1, dmom1
-                    y, x, ub, vb = y1, x1, ub1, vb1
-                    if ti.static(ph == STICK):
-                        F = sig1  # the holding force
-                    else:
-                        slip_time += h
-                    if slot >= 0 and row < hist.shape[1]:
-                        log_row(n, hist, A, slot, row, bi, k * dt + j * h + h, a1, ub, vb, F, phase, x)
-                        row += 1
-                    j, k = next_segment(j, k, substeps)
-            if k < n_steps:
-                a_k, sa = ground_ramp(acc, off, k, sc, dt)
-                done = 0.0
-                events = 0
-                # FM3 slip: where the next segment starts on the grid, in units of its shortest
-                # segment counted from the segment's start (-1: off the grid, after an event)
-                tick = 0
-                while h - done > TIME_EPS and events <= MAX_EVENTS_PER_SEGMENT:
-                    tau = h - done
-                    a0 = a_k + sa * (j * h + done)
-                    fm3_slip = family != COULOMB and phase == SLIP
-                    fac = fac_h
-                    level, unit = 0, h_s
-                    if fm3_slip:
-                        # FM3's slip segments keep to the grid (SLIP_LEVELS): one starts as
-                        # long as the coarsest level its start lies on, and its factors are
-                        # fac_grid's; a slip that starts off the grid (after an event) runs to
-                        # the grid's next point first, at the level its stiffness allows. The
-                        # old rule, to the next multiple of h_s and then halved, took a fresh
-                        # pair of factors at every halving: FM3 ran 13-21 % slower
-                        if tick < 0:  # back on the grid, at the end of a segment off it?
-                            t_f = ti.round(done * ticks / h_s)
-                            if ti.abs(done - t_f * h_s / ticks) <= TIME_EPS:
-                                tick = ti.cast(t_f, ti.i32)
-                        if tick >= 0:
-                            level = grid_level(tick, ticks)
-                            unit = h_s / 2 ** level
-                            tau = unit
-                        else:
-                            tau = to_grid(tau, h_s)
-                    elif done > 0.0:
-                        fac = modal_factors(nm, lam_c, tau)
-                    if not cached:
-                        acc0, ab0 = rates(n, pend, acc_c, floor, bi, m_t, k_p, phase, x, ub, a0, F)
-                        q0, dq0 = responses(n, top_row, x, acc0, ub, vb)
-                    s1, s2 = 0.0, 0.0  # friction ramp over the segment (FM3 slip)
-                    event = False
-                    slid = True
-                    creep = 0.0  # a wrong-signed base speed below this is round-off, not a halt
-                    if fm3_slip:
-                        too_fast = False  # the last ramp's speed change (below)
-                        while True:
-                            # at low speed the Stribeck law is stiff: friction falls as the base
-                            # speeds up, at a rate |dF/dv| / m_b (the base mass takes a base
-                            # force first); segments are halved until that rate times tau is
-                            # small, and under a rising law with delta < 1 until the speed
-                            # changes little
-                            while ((stiffness(d, vb, ab0, tau, F_d, F_s, vs, dl, v_calm) > STIFFNESS_TAU * m_b
-                                    or (fractional and ti.abs(ab0) * tau > RISING_SPEED_CHANGE * ti.abs(vb))
-                                    or too_fast) and tau > shortest):
-                                level += 1  # on the grid half as long; off it, to that level's next point
-                                unit *= 0.5
-                                tau = unit
-                                if tick < 0:
-                                    tau = to_grid(h - done, unit)
-                                too_fast = False
-                            rows_mid = ti.Matrix.zero(ti.f64, nm + 3, 2)
-                            rows_end = ti.Matrix.zero(ti.f64, nm + 3, 2)
-                            if tick >= 0:
-                                fac = stored_block(fac_grid, level, nm, 8)
-                                rows_mid = stored_block(rows_grid, level + 1, nm + 3, 2)
-                                rows_end = stored_block(rows_grid, level, nm + 3, 2)
-                            else:
-                                fac = accurate_factors(nm, lam_c, tau)
-                                rows_mid = speed_rows(nm, pend, accurate_factors(nm, lam_c, 0.5 * tau), cv_c,
-                                                      beta_c, betag_c)
-                                rows_end = speed_rows(nm, pend, fac, cv_c, beta_c, betag_c)
-                            p0 = floor_momentum(n, floor, bi, x)
-                            if rising:
-                                creep = creep_speed(vb, F, k_p, ub, p0, a0, tau, m_t)
-                            s1, s2, slid, v_end = stribeck_ramp(nm, pend, rising, rows_mid, rows_end, y, p0, vb,
-                                                                F, a0, sa, tau, m_t, d, F_d, F_s, vs, dl,
-                                                                F_N, 0, dF)
-                            # and again on the speed the ramp gives at the end: at delta 0.01 a
-                            # slip at 1e-4 m/s, barely slowing, got a ramp that halted it there
-                            # (a spurious root: the law is nearly flat in the log speed), and
-                            # the halt search, finding none inside, put it at the start
-                            too_fast = (fractional and slid and tau > shortest
-                                        and ti.abs(v_end - vb) > RISING_SPEED_CHANGE * ti.abs(vb))
-                            if not too_fast:
+            k, j = 0, 0  # the segment: the j-th of record step k's substeps
+            n_steps = rec_len[r] - 1
+            # a plain segment's end as the plain loop computed it before it found more there: the
+            # general loop goes on from it
+            handed = False
+            y1, x1, ub1, vb1 = y, x, 0.0, 0.0
+            acc1, ab1 = acc0, 0.0
+            sig0, dsig0, sig1, dsig1 = 0.0, 0.0, 0.0, 0.0
+            while k < n_steps:
+                # Plain segments: a whole segment in a phase with a known force (PLAIN_PHASES),
+                # from a start whose rates are known, with no event, graze or peak inside: most of
+                # a run. Their own loop, the phase a compile-time constant, runs them 1.3 to 1.8
+                # times as fast as the general loop below (README, Engine: Speed); where a segment
+                # is more, its end goes to the general loop (handed).
+                for ph in ti.static(PLAIN_PHASES[family] if n <= PLAIN_MAX_STOREYS else ()):
+                    while cached and phase == ph and k < n_steps:
+                        if ti.static(ph == SLIP):
+                            if vb == 0.0:  # a slip from rest (the general loop's graze rule)
                                 break
-                    a1 = a0 + sa * tau
-                    F_end = F + (s1 + s2 * tau) * tau
-                    if not handed:
-                        y1, x1, ub1, vb1 = advance(n, nm, pend, V_c, beta_c, betag_c, floor, bi, m_t, phase, fac,
-                                                   y, x, ub, vb, F, s1, s2, a0, sa, tau)
-                        acc1, ab1 = rates(n, pend, acc_c, floor, bi, m_t, k_p, phase, x1, ub1, a1, F_end)
-                    # does the phase end in this segment? At its end, or inside it: the cubic
-                    # Hermite interpolant of the phase signal flags an interior extremum that
-                    # comes near the threshold, and the true state there decides
-                    if not handed:
-                        sig0, dsig0 = phase_signal(n, pend, floor, bi, m_b, k_p, phase, x, acc0, ub, vb, ab0, a0, sa)
-                        sig1, dsig1 = phase_signal(n, pend, floor, bi, m_b, k_p, phase, x1, acc1, ub1, vb1, ab1,
-                                                   a1, sa)
-                    handed = False
-                    if phase == STICK:
-                        d = 1.0 if sig1 > 0.0 else -1.0
-                    g1 = event_g(phase, sig1, d, F_hold)
-                    hi, sig_hi, dsig_hi = tau, sig1, dsig1
-                    event = g1 > creep or (phase == SLIP and (g1 >= creep or not slid))
-                    # (not in a slip that starts here from rest: under FM3 its initial
-                    # acceleration is zero and its sign only round-off)
-                    if not event and (phase == STICK or vb != 0.0):
-                        theta, d_in = interior_approach(phase, sig0, dsig0, sig1, dsig1, d, F_hold, tau)
+                        a_k, sa = ground_ramp(acc, off, k, sc, dt)
+                        a0 = a_k + sa * (j * h)
+                        a1 = a0 + sa * h
+                        y1, x1, ub1, vb1 = advance(n, nm, pend, V_c, beta_c, betag_c, floor, bi, m_t, ph, fac_h,
+                                                   y, x, ub, vb, F, 0.0, 0.0, a0, sa, h)
+                        acc1, ab1 = rates(n, pend, acc_c, floor, bi, m_t, k_p, ph, x1, ub1, a1, F)
+                        sig0, dsig0 = phase_signal(n, pend, floor, bi, m_b, k_p, ph, x, acc0, ub, vb, ab0, a0, sa)
+                        sig1, dsig1 = phase_signal(n, pend, floor, bi, m_b, k_p, ph, x1, acc1, ub1, vb1, ab1, a1, sa)
+                        handed = True
+                        d1 = d
+                        if ti.static(ph == STICK):
+                            d1 = 1.0 if sig1 > 0.0 else -1.0
+                        if event_g(ph, sig1, d1, F_hold) >= 0.0:
+                            break
+                        theta, _ = interior_approach(ph, sig0, dsig0, sig1, dsig1, d, F_hold, h)
                         if theta > 0.0:
-                            t_in = theta * tau
-                            fac_in = modal_factors(nm, lam_c, t_in)
-                            y_in, x_in, ub_in, vb_in = advance(n, nm, pend, V_c, beta_c, betag_c, floor, bi,
-                                                               m_t, phase, fac_in, y, x, ub, vb, F, s1,
-                                                               s2, a0, sa, t_in)
-                            if event_g(phase, phase_signal_value(n, pend, floor, bi, m_b, k_p, phase, x_in,
-                                                                 ub_in, vb_in, a0 + sa * t_in),
-                                       d_in, F_hold) >= creep:
-                                event = True
-                                d = d_in
-                                hi = t_in
-                                a_in = a0 + sa * t_in
-                                acc_in, ab_in = rates(n, pend, acc_c, floor, bi, m_t, k_p, phase, x_in, ub_in,
-                                                      a_in, F + (s1 + s2 * t_in) * t_in)
-                                sig_hi, dsig_hi = phase_signal(n, pend, floor, bi, m_b, k_p, phase, x_in,
-                                                               acc_in, ub_in, vb_in, ab_in, a_in, sa)
-                    if event:
-                        # the signal's curvatures at the segment's ends: the event's first guess
-                        # (hermite_root) is a quintic. A graze (hi inside) takes the end's too, as
-                        # a guess: a call at its own state made twelve storeys compile in 28-39 s
-                        # instead of 24 s
-                        ddsig_hi, _ = phase_signal_curvature(n, pend, acc_c, floor, bi, m_t, k_p, phase,
-                                                             x1, acc1, vb1, sa, s1 + 2.0 * s2 * tau)
-                        ddsig0, _ = phase_signal_curvature(n, pend, acc_c, floor, bi, m_t, k_p, phase, x,
-                                                           acc0, vb, sa, s1)
-                        tau, y1, x1, ub1, vb1, s1, s2 = locate_event(
-                            n, nm, pend, lam_c, V_c, beta_c, betag_c, cv_c, acc_c, floor, bi, m_b, m_t, k_p,
-                            phase, family, y, x, ub, vb, F, a0, sa, d, F_d, F_s, F_hold, vs, dl, F_N,
-                            lam_max, sig0, dsig0, ddsig0, hi, sig_hi, dsig_hi, ddsig_hi)
+                            break
+                        q1, dq1 = responses(n, top_row, x1, acc1, ub1, vb1)
+                        if raise_peaks(n, peak, q0, dq0, q1, dq1, h):
+                            break
+                        handed = False
+                        if j == 0:  # a record sample: the input power's rate has a new slope
+                            dP0[0] = -(sa * mom0 + a0 * dmom0)
+                        P1, dP1, mom1, dmom1 = powers(n, floor, bi, C_loc, m_t, ph, x1, acc1, ab1, a1, sa, vb1,
+                                                      F, 0.0)
+                        energy += energy_over(h, P0, dP0, P1, dP1)
+                        acc0, ab0, q0, dq0, P0, dP0, mom0, dmom0 = acc1, ab1, q1, dq1, P1, dP1, mom1, dmom1
+                        y, x, ub, vb = y1, x1, ub1, vb1
+                        if ti.static(ph == STICK):
+                            F = sig1  # the holding force
+                        else:
+                            slip_time += h
+                        if slot >= 0 and row < hist.shape[1]:
+                            log_row(n, hist, A, slot, row, bi, k * dt + j * h + h, a1, ub, vb, F, phase, x)
+                            row += 1
+                        j, k = next_segment(j, k, substeps)
+                if k < n_steps:
+                    a_k, sa = ground_ramp(acc, off, k, sc, dt)
+                    done = 0.0
+                    events = 0
+                    # FM3 slip: where the next segment starts on the grid, in units of its shortest
+                    # segment counted from the segment's start (-1: off the grid, after an event)
+                    tick = 0
+                    while h - done > TIME_EPS and events <= MAX_EVENTS_PER_SEGMENT:
+                        tau = h - done
+                        a0 = a_k + sa * (j * h + done)
+                        fm3_slip = family != COULOMB and phase == SLIP
+                        fac = fac_h
+                        level, unit = 0, h_s
+                        if fm3_slip:
+                            # FM3's slip segments keep to the grid (SLIP_LEVELS): one starts as
+                            # long as the coarsest level its start lies on, and its factors are
+                            # fac_grid's; a slip that starts off the grid (after an event) runs to
+                            # the grid's next point first, at the level its stiffness allows. The
+                            # old rule, to the next multiple of h_s and then halved, took a fresh
+                            # pair of factors at every halving: FM3 ran 13-21 % slower
+                            if tick < 0:  # back on the grid, at the end of a segment off it?
+                                t_f = ti.round(done * ticks / h_s)
+                                if ti.abs(done - t_f * h_s / ticks) <= TIME_EPS:
+                                    tick = ti.cast(t_f, ti.i32)
+                            if tick >= 0:
+                                level = grid_level(tick, ticks)
+                                unit = h_s / 2 ** level
+                                tau = unit
+                            else:
+                                tau = to_grid(tau, h_s)
+                        elif done > 0.0:
+                            fac = modal_factors(nm, lam_c, tau)
+                        if not cached:
+                            acc0, ab0 = rates(n, pend, acc_c, floor, bi, m_t, k_p, phase, x, ub, a0, F)
+                            q0, dq0 = responses(n, top_row, x, acc0, ub, vb)
+                        s1, s2 = 0.0, 0.0  # friction ramp over the segment (FM3 slip)
+                        event = False
+                        slid = True
+                        creep = 0.0  # a wrong-signed base speed below this is round-off, not a halt
+                        if fm3_slip:
+                            too_fast = False  # the last ramp's speed change (below)
+                            while True:
+                                # at low speed the Stribeck law is stiff: friction falls as the base
+                                # speeds up, at a rate |dF/dv| / m_b (the base mass takes a base
+                                # force first); segments are halved until that rate times tau is
+                                # small, and under a rising law with delta < 1 until the speed
+                                # changes little
+                                while ((stiffness(d, vb, ab0, tau, F_d, F_s, vs, dl, v_calm) > STIFFNESS_TAU * m_b
+                                        or (fractional and ti.abs(ab0) * tau > RISING_SPEED_CHANGE * ti.abs(vb))
+                                        or too_fast) and tau > shortest):
+                                    level += 1  # on the grid half as long; off it, to that level's next point
+                                    unit *= 0.5
+                                    tau = unit
+                                    if tick < 0:
+                                        tau = to_grid(h - done, unit)
+                                    too_fast = False
+                                rows_mid = ti.Matrix.zero(ti.f64, nm + 3, 2)
+                                rows_end = ti.Matrix.zero(ti.f64, nm + 3, 2)
+                                if tick >= 0:
+                                    fac = stored_block(fac_grid, level, nm, 8)
+                                    rows_mid = stored_block(rows_grid, level + 1, nm + 3, 2)
+                                    rows_end = stored_block(rows_grid, level, nm + 3, 2)
+                                else:
+                                    fac = accurate_factors(nm, lam_c, tau)
+                                    rows_mid = speed_rows(nm, pend, accurate_factors(nm, lam_c, 0.5 * tau), cv_c,
+                                                          beta_c, betag_c)
+                                    rows_end = speed_rows(nm, pend, fac, cv_c, beta_c, betag_c)
+                                p0 = floor_momentum(n, floor, bi, x)
+                                if rising:
+                                    creep = creep_speed(vb, F, k_p, ub, p0, a0, tau, m_t)
+                                s1, s2, slid, v_end = stribeck_ramp(nm, pend, rising, rows_mid, rows_end, y, p0, vb,
+                                                                    F, a0, sa, tau, m_t, d, F_d, F_s, vs, dl,
+                                                                    F_N, 0, dF)
+                                # and again on the speed the ramp gives at the end: at delta 0.01 a
+                                # slip at 1e-4 m/s, barely slowing, got a ramp that halted it there
+                                # (a spurious root: the law is nearly flat in the log speed), and
+                                # the halt search, finding none inside, put it at the start
+                                too_fast = (fractional and slid and tau > shortest
+                                            and ti.abs(v_end - vb) > RISING_SPEED_CHANGE * ti.abs(vb))
+                                if not too_fast:
+                                    break
                         a1 = a0 + sa * tau
                         F_end = F + (s1 + s2 * tau) * tau
-                        acc1, ab1 = rates(n, pend, acc_c, floor, bi, m_t, k_p, phase, x1, ub1, a1, F_end)
-                    # energy and peaks over the segment, in the phase it ran in
-                    # (the start values are the last segment's end values unless an event
-                    # changed the rates, a new record interval the ground's slope, or FM3 the ramp)
-                    if not cached or fm3_slip:
-                        P0, dP0, mom0, dmom0 = powers(n, floor, bi, C_loc, m_t, phase, x, acc0, ab0, a0, sa,
-                                                      vb, F, s1)
-                    elif done + j == 0:  # a record sample: the input power's rate has a new slope
-                        dP0[0] = -(sa * mom0 + a0 * dmom0)
-                    P1, dP1, mom1, dmom1 = powers(n, floor, bi, C_loc, m_t, phase, x1, acc1, ab1, a1, sa,
-                                                  vb1, F_end, s1 + 2.0 * s2 * tau)
-                    energy += energy_over(tau, P0, dP0, P1, dP1)
-                    q1, dq1 = responses(n, top_row, x1, acc1, ub1, vb1)
-                    # the segments where a response may peak inside are searched (unrolled, the
-                    # search cost 20 % of the speed)
-                    if raise_peaks(n, peak, q0, dq0, q1, dq1, tau):
-                        for c in range(n + 3):
-                            theta, value = interior_peak(peak[c], q0[c], dq0[c], q1[c], dq1[c], tau)
-                            # a peak inside the segment: its start state is kept, and the exact
-                            # response searched after the run (refine_kernel)
+                        if not handed:
+                            y1, x1, ub1, vb1 = advance(n, nm, pend, V_c, beta_c, betag_c, floor, bi, m_t, phase, fac,
+                                                       y, x, ub, vb, F, s1, s2, a0, sa, tau)
+                            acc1, ab1 = rates(n, pend, acc_c, floor, bi, m_t, k_p, phase, x1, ub1, a1, F_end)
+                        # does the phase end in this segment? At its end, or inside it: the cubic
+                        # Hermite interpolant of the phase signal flags an interior extremum that
+                        # comes near the threshold, and the true state there decides
+                        if not handed:
+                            sig0, dsig0 = phase_signal(n, pend, floor, bi, m_b, k_p, phase, x, acc0, ub, vb, ab0, a0,
+                                                       sa)
+                            sig1, dsig1 = phase_signal(n, pend, floor, bi, m_b, k_p, phase, x1, acc1, ub1, vb1, ab1,
+                                                       a1, sa)
+                        handed = False
+                        if phase == STICK:
+                            d = 1.0 if sig1 > 0.0 else -1.0
+                        g1 = event_g(phase, sig1, d, F_hold)
+                        hi, sig_hi, dsig_hi = tau, sig1, dsig1
+                        event = g1 > creep or (phase == SLIP and (g1 >= creep or not slid))
+                        # (not in a slip that starts here from rest: under FM3 its initial
+                        # acceleration is zero and its sign only round-off)
+                        if not event and (phase == STICK or vb != 0.0):
+                            theta, d_in = interior_approach(phase, sig0, dsig0, sig1, dsig1, d, F_hold, tau)
                             if theta > 0.0:
-                                if n_cand == cand.shape[1]:
-                                    n_cand = drop_candidates(cand, i, peak, n_cand)
-                                if n_cand < cand.shape[1]:
-                                    keep_candidate(n, nm, cand, i, n_cand, c, value, theta * tau, tau, phase,
-                                                   ub, vb, F, s1, s2, a0, sa, y, x)
-                                    n_cand += 1
+                                t_in = theta * tau
+                                fac_in = modal_factors(nm, lam_c, t_in)
+                                y_in, x_in, ub_in, vb_in = advance(n, nm, pend, V_c, beta_c, betag_c, floor, bi,
+                                                                   m_t, phase, fac_in, y, x, ub, vb, F, s1,
+                                                                   s2, a0, sa, t_in)
+                                if event_g(phase, phase_signal_value(n, pend, floor, bi, m_b, k_p, phase, x_in,
+                                                                     ub_in, vb_in, a0 + sa * t_in),
+                                           d_in, F_hold) >= creep:
+                                    event = True
+                                    d = d_in
+                                    hi = t_in
+                                    a_in = a0 + sa * t_in
+                                    acc_in, ab_in = rates(n, pend, acc_c, floor, bi, m_t, k_p, phase, x_in, ub_in,
+                                                          a_in, F + (s1 + s2 * t_in) * t_in)
+                                    sig_hi, dsig_hi = phase_signal(n, pend, floor, bi, m_b, k_p, phase, x_in,
+                                                                   acc_in, ub_in, vb_in, ab_in, a_in, sa)
+                        if event:
+                            # the signal's curvatures at the segment's ends: the event's first guess
+                            # (hermite_root) is a quintic. A graze (hi inside) takes the end's too, as
+                            # a guess: a call at its own state made twelve storeys compile in 28-39 s
+                            # instead of 24 s
+                            ddsig_hi, _ = phase_signal_curvature(n, pend, acc_c, floor, bi, m_t, k_p, phase,
+                                                                 x1, acc1, vb1, sa, s1 + 2.0 * s2 * tau)
+                            ddsig0, _ = phase_signal_curvature(n, pend, acc_c, floor, bi, m_t, k_p, phase, x,
+                                                               acc0, vb, sa, s1)
+                            tau, y1, x1, ub1, vb1, s1, s2 = locate_event(
+                                n, nm, pend, lam_c, V_c, beta_c, betag_c, cv_c, acc_c, floor, bi, m_b, m_t, k_p,
+                                phase, family, y, x, ub, vb, F, a0, sa, d, F_d, F_s, F_hold, vs, dl, F_N,
+                                lam_max, sig0, dsig0, ddsig0, hi, sig_hi, dsig_hi, ddsig_hi)
+                            a1 = a0 + sa * tau
+                            F_end = F + (s1 + s2 * tau) * tau
+                            acc1, ab1 = rates(n, pend, acc_c, floor, bi, m_t, k_p, phase, x1, ub1, a1, F_end)
+                        # energy and peaks over the segment, in the phase it ran in
+                        # (the start values are the last segment's end values unless an event
+                        # changed the rates, a new record interval the ground's slope, or FM3 the ramp)
+                        if not cached or fm3_slip:
+                            P0, dP0, mom0, dmom0 = powers(n, floor, bi, C_loc, m_t, phase, x, acc0, ab0, a0, sa,
+                                                          vb, F, s1)
+                        elif done + j == 0:  # a record sample: the input power's rate has a new slope
+                            dP0[0] = -(sa * mom0 + a0 * dmom0)
+                        P1, dP1, mom1, dmom1 = powers(n, floor, bi, C_loc, m_t, phase, x1, acc1, ab1, a1, sa,
+                                                      vb1, F_end, s1 + 2.0 * s2 * tau)
+                        energy += energy_over(tau, P0, dP0, P1, dP1)
+                        q1, dq1 = responses(n, top_row, x1, acc1, ub1, vb1)
+                        # the segments where a response may peak inside are searched (unrolled, the
+                        # search cost 20 % of the speed)
+                        if raise_peaks(n, peak, q0, dq0, q1, dq1, tau):
+                            for c in range(n + 3):
+                                theta, value = interior_peak(peak[c], q0[c], dq0[c], q1[c], dq1[c], tau)
+                                # a peak inside the segment: its start state is kept, and the exact
+                                # response searched after the run (refine_kernel)
+                                if theta > 0.0:
+                                    if n_cand == cand.shape[1]:
+                                        n_cand = drop_candidates(cand, i, peak, n_cand)
+                                    if n_cand < cand.shape[1]:
+                                        keep_candidate(n, nm, cand, i, n_cand, c, value, theta * tau, tau, phase,
+                                                       ub, vb, F, s1, s2, a0, sa, y, x)
+                                        n_cand += 1
+                                    else:
+                                        anomalies += 1
+                        acc0, ab0, q0, dq0, P0, dP0, mom0, dmom0 = acc1, ab1, q1, dq1, P1, dP1, mom1, dmom1
+                        cached = not event
+                        if phase == SLIP:
+                            slip_time += tau
+                        y, x, ub, vb = y1, x1, ub1, vb1
+                        F = F_end
+                        dF = s1 + 2.0 * s2 * tau
+                        if phase == STICK:
+                            F = holding_force(n, pend, floor, bi, x, m_b, k_p, ub, a1)
+                        if event:
+                            new_phase = SLIP
+                            if phase == SLIP:
+                                # the base has halted: stick if the isolator can hold it (eq. 6),
+                                # else slide on in the direction of the unbalanced force (eq. 9)
+                                vb = 0.0
+                                F_req = holding_force(n, pend, floor, bi, x, m_b, k_p, ub, a1)
+                                if ti.abs(F_req) <= F_hold:
+                                    new_phase = STICK
+                                    F = F_req
                                 else:
-                                    anomalies += 1
-                    acc0, ab0, q0, dq0, P0, dP0, mom0, dmom0 = acc1, ab1, q1, dq1, P1, dP1, mom1, dmom1
-                    cached = not event
-                    if phase == SLIP:
-                        slip_time += tau
-                    y, x, ub, vb = y1, x1, ub1, vb1
-                    F = F_end
-                    dF = s1 + 2.0 * s2 * tau
-                    if phase == STICK:
-                        F = holding_force(n, pend, floor, bi, x, m_b, k_p, ub, a1)
-                    if event:
-                        new_phase = SLIP
-                        if phase == SLIP:
-                            # the base has halted: stick if the isolator can hold it (eq. 6),
-                            # else slide on in the direction of the unbalanced force (eq. 9)
-                            vb = 0.0
-                            F_req = holding_force(n, pend, floor, bi, x, m_b, k_p, ub, a1)
-                            if ti.abs(F_req) <= F_hold:
-                                new_phase = STICK
-                                F = F_req
-                            else:
-                                d_new = 1.0 if F_req > 0.0 else -1.0
-                                if d_new != d:
-                                    reversals += 1
-                                d = d_new
-                                if ti.static(pend):  # the halt (vb = 0) into the modal state
-                                    y = modal(n, nm, pend, W, bi, phase, x, ub, vb)
-                        if new_phase != phase:
-                            transitions += 1
-                            phase = new_phase
-                            y = modal(n, nm, pend, W, bi, phase, x, ub, vb)
-                            lam_c, V_c, beta_c, betag_c, cv_c, acc_c = load_phase(
-                                n, nm, pend, lam, V, beta, beta_g, cv, A, b, bi, phase)
-                            fac_h = stored_block(fac_phases, phase, nm, 8)
-                            lam_max = largest_rate(nm, lam_c)
-                        if phase == SLIP:
-                            F = sliding_force(mdl, d, 0.0, F_d, F_s, vs, dl)
-                            dF = 0.0
-                            if fractional:  # it leaves the hold (holding_limit)
-                                vb = d * v_hold
-                                F = d * F_hold
-                                if ti.static(pend):  # vb into the modal state
-                                    y = modal(n, nm, pend, W, bi, phase, x, ub, vb)
-                    done += tau
-                    if event:
-                        events += 1
-                        tick = -1
-                    elif fm3_slip and tick >= 0:
-                        tick += ticks >> level
-                    # a history row at every event and every end of a segment of h_s or h (not
-                    # at the ends of the shorter ones that FM3's stiff slips are halved into)
-                    if slot >= 0 and row < hist.shape[1]:
-                        rest = h - done
-                        if event or ti.abs(rest - h_s * ti.round(rest / h_s)) <= TIME_EPS:
-                            log_row(n, hist, A, slot, row, bi, k * dt + j * h + done, a1, ub, vb, F, phase, x)
-                            row += 1
-                if events > MAX_EVENTS_PER_SEGMENT:
-                    anomalies += 1
-                j, k = next_segment(j, k, substeps)
-        E_in = energy[0]
-        E_out = kinetic_strain(n, pend, floor, K, bi, m_b, k_p, x, ub, vb) + energy[1] + energy[2]
-        drift = 0.0
-        for c in range(3, n + 3):
-            drift = ti.max(drift, peak[c])
-        out[i, 0] = peak[0]
-        out[i, 1] = peak[1]
-        out[i, 2] = peak[2]
-        out[i, 3] = drift
-        out[i, 4] = ub
-        out[i, 5] = slip_time
-        out[i, 6] = transitions
-        out[i, 7] = reversals
-        out[i, 8] = ti.abs(E_in - E_out) / ti.max(ti.abs(E_in), 1e-300)
-        out[i, 9] = E_in
-        out[i, 10] = anomalies
-        if slot >= 0:
-            hist_len[slot] = row
-        cand_len[i] = n_cand
+                                    d_new = 1.0 if F_req > 0.0 else -1.0
+                                    if d_new != d:
+                                        reversals += 1
+                                    d = d_new
+                                    if ti.static(pend):  # the halt (vb = 0) into the modal state
+                                        y = modal(n, nm, pend, W, bi, phase, x, ub, vb)
+                            if new_phase != phase:
+                                transitions += 1
+                                phase = new_phase
+                                y = modal(n, nm, pend, W, bi, phase, x, ub, vb)
+                                lam_c, V_c, beta_c, betag_c, cv_c, acc_c = load_phase(
+                                    n, nm, pend, lam, V, beta, beta_g, cv, A, b, bi, phase)
+                                fac_h = stored_block(fac_phases, phase, nm, 8)
+                                lam_max = largest_rate(nm, lam_c)
+                            if phase == SLIP:
+                                F = sliding_force(mdl, d, 0.0, F_d, F_s, vs, dl)
+                                dF = 0.0
+                                if fractional:  # it leaves the hold (holding_limit)
+                                    vb = d * v_hold
+                                    F = d * F_hold
+                                    if ti.static(pend):  # vb into the modal state
+                                        y = modal(n, nm, pend, W, bi, phase, x, ub, vb)
+                        done += tau
+                        if event:
+                            events += 1
+                            tick = -1
+                        elif fm3_slip and tick >= 0:
+                            tick += ticks >> level
+                        # a history row at every event and every end of a segment of h_s or h (not
+                        # at the ends of the shorter ones that FM3's stiff slips are halved into)
+                        if slot >= 0 and row < hist.shape[1]:
+                            rest = h - done
+                            if event or ti.abs(rest - h_s * ti.round(rest / h_s)) <= TIME_EPS:
+                                log_row(n, hist, A, slot, row, bi, k * dt + j * h + done, a1, ub, vb, F, phase, x)
+                                row += 1
+                    if events > MAX_EVENTS_PER_SEGMENT:
+                        anomalies += 1
+                    j, k = next_segment(j, k, substeps)
+            E_in = energy[0]
+            E_out = kinetic_strain(n, pend, floor, K, bi, m_b, k_p, x, ub, vb) + energy[1] + energy[2]
+            drift = 0.0
+            for c in range(3, n + 3):
+                drift = ti.max(drift, peak[c])
+            out[i, 0] = peak[0]
+            out[i, 1] = peak[1]
+            out[i, 2] = peak[2]
+            out[i, 3] = drift
+            out[i, 4] = ub
+            out[i, 5] = slip_time
+            out[i, 6] = transitions
+            out[i, 7] = reversals
+            out[i, 8] = ti.abs(E_in - E_out) / ti.max(ti.abs(E_in), 1e-300)
+            out[i, 9] = E_in
+            out[i, 10] = anomalies
+            if slot >= 0:
+                hist_len[slot] = row
+            cand_len[i] = n_cand
 
 
 @ti.kernel
