@@ -110,16 +110,6 @@ class BatchResult:
         return len(next(iter(self.peaks.values())))
 
 
-def launch_order(n_sim: int) -> np.ndarray:
-    """The order the kernel runs a batch's simulations in: a fixed shuffle. Taichi's CPU
-    threads each take a contiguous share of the loop (measured: a loop whose first half costs
-    ten times its second ran 1.65 times slower than the same loop shuffled), and a study's
-    batches come record by record, a long record's simulations together: in the batch's own
-    order a core sat idle for a fifth of such a launch. Each simulation is independent of the
-    others, so its bits do not depend on where it runs."""
-    return np.random.default_rng(0).permutation(n_sim)
-
-
 # Taichi's CPU threads take a parallel loop in blocks of this many iterations, each thread a
 # fixed share of the blocks (taichi 1.7.4; measured: a loop of up to 512 equal iterations runs
 # on one of two threads, one of 1 000 on both)
@@ -205,14 +195,11 @@ def run_batch(systems: "PhaseSystems | Sequence[PhaseSystems] | PackedSystems",
     hist_len = np.zeros(max(len(history), 1), dtype=np.int32)
     out = np.zeros((n_sim, len(OUTPUTS)))
     sims = batch.arrays()
-    # the kernel takes the simulations in launch_order, each friction family in a launch of
-    # its own (engine.py: the Coulomb models run faster without FM3's code, and FM3's
-    # decaying law compiles faster without the rising law's); out comes back in the batch's
-    # order
-    order = launch_order(n_sim)
-    family = friction_family(systems, sims, g)[order]
+    # each friction family in a launch of its own (engine.py: the Coulomb models run faster
+    # without FM3's code, and FM3's decaying law compiles faster without the rising law's)
+    family = friction_family(systems, sims, g)
     for fam in (COULOMB, DECAYING, RISING):
-        part = order[family == fam]
+        part = np.flatnonzero(family == fam)
         if len(part):
             out[part] = _launch(systems, records, per_record, fm3_split, fam, g,
                                 tuple(a[part] for a in sims), slots[part], hist, hist_len)

@@ -282,8 +282,8 @@ def test_one_batch_mixes_models_and_equals_separate_launches(elcentro30):
 
 
 def test_a_history_in_a_batch_is_its_simulations_own(elcentro30):
-    # the kernel runs a batch in launch_order (a shuffle): the history slots go with their
-    # simulations, as the outputs do
+    # a batch runs as one launch per friction family, the kernel's workers taking its
+    # simulations in any order: the history slots go with their simulations, as the outputs do
     rec = elcentro30
     models, mu_s = zip(*MIXED)
     together = simulate(paper_4story(), rec.acc, rec.dt, list(models), mu_s=np.array(mu_s),
@@ -306,20 +306,6 @@ def test_logging_a_history_leaves_the_simulations_peaks_bit_for_bit(elcentro30):
                       history=list(range(len(MIXED))))
     for name in PEAKS + ("energy_error", "slip_time"):
         assert np.array_equal(plain.peaks[name], logged.peaks[name]), name
-
-
-def test_the_launch_order_spreads_every_stretch_of_a_batch_over_the_whole_launch():
-    # Taichi's CPU threads take contiguous shares of the kernel's loop: each half (or
-    # quarter) of the launch must hold its share of any stretch of the batch, or a record's
-    # costly simulations, which come together in a study, load one core. Binomial spread
-    # of a half's share of 400 simulations: sd 10; 40 allowed
-    order = kernels.batch.launch_order(4000)
-    assert np.array_equal(np.sort(order), np.arange(4000))
-    position = np.argsort(order)  # where each simulation of the batch runs
-    for start in range(0, 4000, 400):
-        stretch = position[start:start + 400]
-        assert abs(np.sum(stretch < 2000) - 200) < 40
-        assert abs(np.sum(stretch < 1000) - 100) < 40
 
 
 def test_a_full_list_of_segments_to_search_is_an_anomaly_never_a_lower_peak(elcentro30, monkeypatch):
