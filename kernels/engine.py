@@ -515,6 +515,7 @@ def simulate_kernel(
             y1, x1, ub1, vb1 = y, x, 0.0, 0.0
             acc1, ab1 = acc0, 0.0
             sig0, dsig0, sig1, dsig1 = 0.0, 0.0, 0.0, 0.0
+            sa_sig = 0.0  # the ground's slope in dsig1
             while k < n_steps:
                 # Plain segments: a whole segment in a phase with a known force (PLAIN_PHASES),
                 # from a start whose rates are known, with no event, graze or peak inside: most of
@@ -532,8 +533,16 @@ def simulate_kernel(
                         y1, x1, ub1, vb1 = advance(n, nm, pend, V_c, beta_c, betag_c, floor, bi, m_t, ph, fac_h,
                                                    y, x, ub, vb, F, 0.0, 0.0, a0, sa, h)
                         acc1, ab1 = rates(n, pend, acc_c, floor, bi, m_t, k_p, ph, x1, ub1, a1, F)
-                        sig0, dsig0 = phase_signal(n, pend, floor, bi, m_b, k_p, ph, x, acc0, ub, vb, ab0, a0, sa)
+                        if ti.static(ph == STICK):
+                            # the holding force at the start is the last segment's at its end,
+                            # its rate the same but for the ground's slope (-m_b sa): the
+                            # fixed-base building +11 %, FM2 +2.6 % on one thread
+                            sig0, dsig0 = sig1, dsig1 + m_b * (sa_sig - sa)
+                        else:
+                            sig0, dsig0 = phase_signal(n, pend, floor, bi, m_b, k_p, ph, x, acc0, ub, vb, ab0,
+                                                       a0, sa)
                         sig1, dsig1 = phase_signal(n, pend, floor, bi, m_b, k_p, ph, x1, acc1, ub1, vb1, ab1, a1, sa)
+                        sa_sig = sa
                         handed = True
                         d1 = d
                         if ti.static(ph == STICK):
@@ -657,6 +666,7 @@ def simulate_kernel(
                                                        sa)
                             sig1, dsig1 = phase_signal(n, pend, floor, bi, m_b, k_p, phase, x1, acc1, ub1, vb1, ab1,
                                                        a1, sa)
+                            sa_sig = sa
                         handed = False
                         if phase == STICK:
                             d = 1.0 if sig1 > 0.0 else -1.0

@@ -105,7 +105,9 @@ KERNEL_TESTS = ("tests/test_physics_references.py::"
                 "tests/test_engine.py::"
                 "test_an_events_taylor_step_equals_the_closed_form_propagation",
                 "tests/test_pendulum.py::"
-                "test_engine_creeps_from_a_slow_breakaway_under_a_rising_law[flat-N=0]")
+                "test_engine_creeps_from_a_slow_breakaway_under_a_rising_law[flat-N=0]",
+                "tests/test_engine.py::"
+                "test_a_holding_force_that_dips_inside_a_segment_breaks_away_at_its_first_crossing")
 
 # (file, the line as it is, the line as mutated, the bug it stands for)
 KERNEL_MUTANTS = (
@@ -137,6 +139,8 @@ KERNEL_MUTANTS = (
     ("kernels/engine.py", "            if cannot_raise(cand[i, e, 1], out[i, col]):",
      "            if not cannot_raise(cand[i, e, 1], out[i, col]):",
      "the peak search skipping the rows that may raise a peak"),
+    ("kernels/engine.py", "sig0, dsig0 = sig1, dsig1 + m_b * (sa_sig - sa)", "sig0, dsig0 = sig1, dsig1",
+     "a plain segment's start taking the last one's holding-force rate without the ground's new slope"),
 )
 
 
