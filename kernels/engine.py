@@ -38,7 +38,7 @@ from .phases import (advance, event_g, floor_moment, floor_momentum, holding_for
                      largest_rate, locate_event, phase_signal, phase_signal_curvature,
                      phase_signal_value, rates)
 from .propagate import accurate_factors, hermite_extremum, load_phase, modal, modal_factors
-from .stribeck import speed_rows, stribeck_ramp
+from .stribeck import collocation_rows, speed_rows, stribeck_ramp
 
 OUTPUTS = ("base_disp_max", "top_disp_max", "top_acc_max", "drift_max", "base_disp_residual",
            "slip_time", "transitions", "reversals", "energy_error", "energy_input", "anomalies")
@@ -635,9 +635,8 @@ def simulate_kernel(
                                     rows_end = stored_block(rows_grid, level, nm + 3, 2)
                                 else:
                                     fac = accurate_factors(nm, lam_c, tau)
-                                    rows_mid = speed_rows(nm, pend, accurate_factors(nm, lam_c, 0.5 * tau), cv_c,
-                                                          beta_c, betag_c)
-                                    rows_end = speed_rows(nm, pend, fac, cv_c, beta_c, betag_c)
+                                    rows_mid, rows_end = collocation_rows(nm, pend, lam_c, fac, tau, cv_c, beta_c,
+                                                                          betag_c)
                                 p0 = floor_momentum(n, floor, bi, x)
                                 if rising:
                                     creep = creep_speed(vb, F, k_p, ub, p0, a0, tau, m_t)

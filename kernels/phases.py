@@ -18,7 +18,7 @@ from .friction import COULOMB, DECAYING, RISING
 from .modal import SLIP, STICK
 from .propagate import (SHIFT_MAX, accurate_factors, cmul, factors_near, ground_forcing, modal_advance,
                         modal_factors, physical)
-from .stribeck import speed_rows, stribeck_ramp
+from .stribeck import collocation_rows, stribeck_ramp
 
 TIME_TOL = 1e-11  # s: events are bracketed to this width (the paper asks for 1e-10 s)
 
@@ -282,9 +282,7 @@ def halt_ramp(n: ti.template(), nm: ti.template(), pend: ti.template(), lam_c: t
     collocated with F(t) = d F_s (kernels/stribeck.py)."""
     s1, s2 = 0.0, 0.0
     if phase == SLIP and family != COULOMB:
-        fac_mid = accurate_factors(nm, lam_c, 0.5 * t)
-        rows_mid = speed_rows(nm, pend, fac_mid, cv_c, beta_c, betag_c)
-        rows_end = speed_rows(nm, pend, fac, cv_c, beta_c, betag_c)
+        rows_mid, rows_end = collocation_rows(nm, pend, lam_c, fac, t, cv_c, beta_c, betag_c)
         s1, s2, slid, v_end = stribeck_ramp(nm, pend, family == RISING, rows_mid, rows_end, y0,
                                             floor_momentum(n, floor, bi, x0), vb0, F0, a0, sa, t, m_t,
                                             d, F_d, F_s, vs, dl, F_N, 1, 0.0)

@@ -10,7 +10,7 @@ the log speed at the two points instead of the forces (`rising_collocation`).
 import taichi as ti
 
 from .friction import stribeck_force
-from .propagate import cmul
+from .propagate import accurate_factors, cmul
 
 NEWTON_ITERATIONS = 12
 # the decaying law's collocation stops once the residual is below COLLOCATION_TOL F_N, after
@@ -52,6 +52,15 @@ def speed_rows(nm: ti.template(), pend: ti.template(), fac, cv_c: ti.template(),
             rows[nm, 1] += 2.0 * (cg[0] * fac[k, 2] - cg[1] * fac[k, 3])
             rows[nm + 1, 0] += 2.0 * (cg[0] * fac[k, 4] - cg[1] * fac[k, 5])
     return rows
+
+
+@ti.func
+def collocation_rows(nm: ti.template(), pend: ti.template(), lam_c: ti.template(), fac, tau: ti.f64,
+                     cv_c: ti.template(), beta_c: ti.template(), betag_c: ti.template()):
+    """speed_rows at a slip segment's middle and end, computed fresh (off FM3's slip grid):
+    fac, the factors over the segment, tau long."""
+    return (speed_rows(nm, pend, accurate_factors(nm, lam_c, 0.5 * tau), cv_c, beta_c, betag_c),
+            speed_rows(nm, pend, fac, cv_c, beta_c, betag_c))
 
 
 @ti.func
