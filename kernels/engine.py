@@ -712,11 +712,14 @@ def simulate_kernel(
                         # energy and peaks over the segment, in the phase it ran in
                         # (the start values are the last segment's end values unless an event
                         # changed the rates, a new record interval the ground's slope, or FM3 the ramp)
-                        if not cached or fm3_slip:
+                        if not cached:
                             P0, dP0, mom0, dmom0 = powers(n, floor, bi, C_loc, m_t, phase, x, acc0, ab0, a0, sa,
                                                           vb, F, s1)
-                        elif done + j == 0:  # a record sample: the input power's rate has a new slope
-                            dP0[0] = -(sa * mom0 + a0 * dmom0)
+                        else:
+                            if done + j == 0:  # a record sample: the input power's rate has a new slope
+                                dP0[0] = -(sa * mom0 + a0 * dmom0)
+                            if fm3_slip:  # FM3's new ramp: the friction power's rate (all of powers: 1.6 % of FM3)
+                                dP0[2] = s1 * vb + F * ab0
                         P1, dP1, mom1, dmom1 = powers(n, floor, bi, C_loc, m_t, phase, x1, acc1, ab1, a1, sa,
                                                       vb1, F_end, s1 + 2.0 * s2 * tau)
                         energy += energy_over(tau, P0, dP0, P1, dP1)
