@@ -229,14 +229,15 @@ def curvature(n: ti.template(), pend: ti.template(), top_row: ti.template(), acc
 
 @ti.func
 def stiffness(d: ti.f64, vb: ti.f64, ab: ti.f64, tau: ti.f64, F_d: ti.f64, F_s: ti.f64,
-              vs: ti.f64, dl: ti.f64, v_calm: ti.f64) -> ti.f64:
+              vs: ti.f64, dl: ti.f64, v_calm: ti.f64, k0: ti.f64):
     """|dF/dv| tau of the Stribeck law over a slip segment: the larger of its values at the
     start speed and at the speed extrapolated to the segment's end (rest if it would halt).
     At rest the slope is the law's limit v -> 0 in the sliding direction ((F_s - F_d) / v_s
     at delta = 1), read just off zero: stribeck_force's slope at v = 0 exactly is 0, and a
     slip start's speed is 0 exactly, so its segment was halved or not by the sign of the
     round-off in the base acceleration. Above v_calm (calm_speed) at both, 0: the law is not
-    stiff there."""
+    stiff there. k0: |dF/dv| at the start speed, taken once a segment (-1: not yet), and
+    returned with the stiffness: the halvings change only the end speed."""
     v_rest = d * REST_SPEED * vs
     v_end = vb + ab * tau
     if d * v_end < REST_SPEED * vs:
@@ -246,10 +247,12 @@ def stiffness(d: ti.f64, vb: ti.f64, ab: ti.f64, tau: ti.f64, F_d: ti.f64, F_s: 
         v_start = v_rest
     stiff = 0.0
     if d * v_start <= v_calm or d * v_end <= v_calm:
-        F0, k0 = stribeck_force(d, v_start, F_d, F_s, vs, dl)
+        if k0 < 0.0:
+            F0, dF0 = stribeck_force(d, v_start, F_d, F_s, vs, dl)
+            k0 = ti.abs(dF0)
         F1, k1 = stribeck_force(d, v_end, F_d, F_s, vs, dl)
-        stiff = ti.max(ti.abs(k0), ti.abs(k1)) * tau
-    return stiff
+        stiff = ti.max(k0, ti.abs(k1)) * tau
+    return stiff, k0
 
 
 @ti.func
@@ -612,15 +615,19 @@ def simulate_kernel(
                         creep = 0.0  # a wrong-signed base speed below this is round-off, not a halt
                         if fm3_slip:
                             too_fast = False  # the last ramp's speed change (below)
+                            k0 = -1.0  # the law's slope at the start speed (stiffness)
                             while True:
                                 # at low speed the Stribeck law is stiff: friction falls as the base
                                 # speeds up, at a rate |dF/dv| / m_b (the base mass takes a base
                                 # force first); segments are halved until that rate times tau is
                                 # small, and under a rising law with delta < 1 until the speed
                                 # changes little
-                                while ((stiffness(d, vb, ab0, tau, F_d, F_s, vs, dl, v_calm) > STIFFNESS_TAU * m_b
-                                        or (fractional and ti.abs(ab0) * tau > RISING_SPEED_CHANGE * ti.abs(vb))
-                                        or too_fast) and tau > shortest):
+                                while True:
+                                    stiff, k0 = stiffness(d, vb, ab0, tau, F_d, F_s, vs, dl, v_calm, k0)
+                                    if not ((stiff > STIFFNESS_TAU * m_b
+                                             or (fractional and ti.abs(ab0) * tau > RISING_SPEED_CHANGE * ti.abs(vb))
+                                             or too_fast) and tau > shortest):
+                                        break
                                     level += 1  # on the grid half as long; off it, to that level's next point
                                     unit *= 0.5
                                     tau = unit

@@ -407,7 +407,9 @@ def test_above_the_calm_speed_no_slip_segment_is_stiff_and_just_above_it_nearly_
     # h_s / v_s on |dF/dv| tau (delta = 1): over speeds from 1e-4 to 1 m/s, accelerations
     # and segments of h_s to h_s / 8, the halving decision must be the one without the skip;
     # and the bound must be tight: at v_calm, over h_s at a constant speed, the stiffness is
-    # 1 / 1.01 of the limit (the bound's margin: 0.990 in closed form), 0.98 allowed.
+    # 1 / 1.01 of the limit (the bound's margin: 0.990 in closed form), 0.98 allowed. The
+    # start speed's slope that a segment's halvings carry over (k0, taken at h_s) must give
+    # the stiffness taken afresh, bit for bit.
     import taichi as ti
     from kernels.engine import STIFFNESS_TAU, calm_speed, stiffness
 
@@ -417,7 +419,7 @@ def test_above_the_calm_speed_no_slip_segment_is_stiff_and_just_above_it_nearly_
     v = np.concatenate([np.geomspace(1e-4, 1.0, 4000), -np.geomspace(1e-4, 1.0, 4000)])
     ab = rng.uniform(-5.0, 5.0, len(v))
     tau = h_s / 2.0 ** rng.integers(0, 4, len(v))
-    out = np.zeros((2, len(v)))
+    out = np.zeros((3, len(v)))
     edge = np.zeros(2)
 
     @ti.kernel
@@ -426,14 +428,17 @@ def test_above_the_calm_speed_no_slip_segment_is_stiff_and_just_above_it_nearly_
         v_calm = calm_speed(F_d, F_s, vs, 1.0, m_b, h_s)
         for i in range(v.shape[0]):
             d = 1.0 if v[i] > 0.0 else -1.0
-            out[0, i] = stiffness(d, v[i], ab[i], tau[i], F_d, F_s, vs, 1.0, ti.math.inf)
-            out[1, i] = stiffness(d, v[i], ab[i], tau[i], F_d, F_s, vs, 1.0, v_calm)
+            out[0, i], _ = stiffness(d, v[i], ab[i], tau[i], F_d, F_s, vs, 1.0, ti.math.inf, -1.0)
+            out[1, i], _ = stiffness(d, v[i], ab[i], tau[i], F_d, F_s, vs, 1.0, v_calm, -1.0)
+            _, k0 = stiffness(d, v[i], ab[i], h_s, F_d, F_s, vs, 1.0, ti.math.inf, -1.0)
+            out[2, i], _ = stiffness(d, v[i], ab[i], tau[i], F_d, F_s, vs, 1.0, v_calm, k0)
         edge[0] = v_calm
-        edge[1] = stiffness(1.0, v_calm, 0.0, h_s, F_d, F_s, vs, 1.0, ti.math.inf)
+        edge[1], _ = stiffness(1.0, v_calm, 0.0, h_s, F_d, F_s, vs, 1.0, ti.math.inf, -1.0)
 
     both(v, ab, tau, out, edge)
     limit = STIFFNESS_TAU * m_b
     assert np.array_equal(out[0] > limit, out[1] > limit)
+    assert np.array_equal(out[2], out[1])
     assert (out[1] > limit).sum() > 100 and (out[0] <= limit).sum() > 100  # both kinds seen
     assert (np.abs(v) > edge[0]).sum() > 1000  # and many skipped
     assert 0.98 * limit < edge[1] <= limit

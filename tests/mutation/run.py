@@ -107,7 +107,9 @@ KERNEL_TESTS = ("tests/test_physics_references.py::"
                 "tests/test_pendulum.py::"
                 "test_engine_creeps_from_a_slow_breakaway_under_a_rising_law[flat-N=0]",
                 "tests/test_engine.py::"
-                "test_a_holding_force_that_dips_inside_a_segment_breaks_away_at_its_first_crossing")
+                "test_a_holding_force_that_dips_inside_a_segment_breaks_away_at_its_first_crossing",
+                "tests/test_engine.py::"
+                "test_above_the_calm_speed_no_slip_segment_is_stiff_and_just_above_it_nearly_is")
 
 # (file, the line as it is, the line as mutated, the bug it stands for)
 KERNEL_MUTANTS = (
@@ -141,6 +143,9 @@ KERNEL_MUTANTS = (
      "the peak search skipping the rows that may raise a peak"),
     ("kernels/engine.py", "sig0, dsig0 = sig1, dsig1 + m_b * (sa_sig - sa)", "sig0, dsig0 = sig1, dsig1",
      "a plain segment's start taking the last one's holding-force rate without the ground's new slope"),
+    ("kernels/engine.py", "            F0, dF0 = stribeck_force(d, v_start, F_d, F_s, vs, dl)",
+     "            F0, dF0 = stribeck_force(d, v_end, F_d, F_s, vs, dl)",
+     "an FM3 slip segment's halvings taking the law's slope at the end speed for the start's"),
 )
 
 
