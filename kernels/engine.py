@@ -344,7 +344,7 @@ def raise_peaks(n: ti.template(), peak: ti.template(), q0, dq0, q1, dq1, tau: ti
 @ti.func
 def energy_over(tau: ti.f64, P0, dP0, P1, dP1):
     """The powers' integrals over a segment: the endpoint-corrected trapezoid rule."""
-    return 0.5 * tau * (P0 + P1) + tau * tau / 12.0 * (dP0 - dP1)
+    return 0.5 * tau * (P0 + P1) + tau * tau * (1.0 / 12.0) * (dP0 - dP1)
 
 
 @ti.func

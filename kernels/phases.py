@@ -77,13 +77,15 @@ def advance(n: ti.template(), nm: ti.template(), pend: ti.template(), V_c: ti.te
     else:
         x1 = physical(n, V_c, y1)
         if phase == SLIP:
-            t2, t3 = tau * tau, tau ** 3
-            impulse = F0 * tau + 0.5 * s1 * t2 + s2 * t3 / 3.0
-            moment = 0.5 * F0 * t2 + s1 * t3 / 6.0 + s2 * t2 * t2 / 12.0
+            # products by reciprocals, not divisions (fast math here does not turn one into
+            # the other; a division costs as much as ten products): FM3 +6 % with speed_affine's
+            t2, t3, inv_mt = tau * tau, tau ** 3, 1.0 / m_t
+            impulse = F0 * tau + 0.5 * s1 * t2 + s2 * t3 * (1.0 / 3.0)
+            moment = 0.5 * F0 * t2 + s1 * t3 * (1.0 / 6.0) + s2 * t2 * t2 * (1.0 / 12.0)
             dp = floor_momentum(n, floor, bi, x1) - floor_momentum(n, floor, bi, x0)
             dq = floor_moment(n, floor, bi, x1) - floor_moment(n, floor, bi, x0) - floor_momentum(n, floor, bi, x0) * tau
-            vb = vb0 - (dp + impulse) / m_t - (a0 * tau + 0.5 * sa * t2)
-            ub = ub0 + vb0 * tau - (dq + moment) / m_t - (0.5 * a0 * t2 + sa * t3 / 6.0)
+            vb = vb0 - (dp + impulse) * inv_mt - (a0 * tau + 0.5 * sa * t2)
+            ub = ub0 + vb0 * tau - (dq + moment) * inv_mt - (0.5 * a0 * t2 + sa * t3 * (1.0 / 6.0))
     return y1, x1, ub, vb
 
 
@@ -105,7 +107,7 @@ def rates(n: ti.template(), pend: ti.template(), acc_c: ti.template(), floor: ti
             acc[i] += acc_c[i, j] * x[j]
     ab = 0.0
     if phase == SLIP:
-        ab = -(floor_moment(n, floor, bi, acc) + u_in) / m_t - ag
+        ab = -(floor_moment(n, floor, bi, acc) + u_in) * (1.0 / m_t) - ag
     return acc, ab
 
 

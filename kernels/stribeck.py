@@ -76,8 +76,9 @@ def speed_affine(nm: ti.template(), pend: ti.template(), rows, y0, p0: ti.f64, v
         p += 2.0 * (rows[k, 0] * y0[k, 0] - rows[k, 1] * y0[k, 1])
     A, B1, B2 = p, rows[nm + 2, 0], rows[nm + 2, 1]
     if ti.static(not pend):
-        A = vb0 - (p - p0 + F0 * t) / m_t - (a0 * t + 0.5 * sa * t * t)
-        B1, B2 = -(B1 + 0.5 * t * t) / m_t, -(B2 + t ** 3 / 3.0) / m_t
+        inv_mt = 1.0 / m_t
+        A = vb0 - (p - p0 + F0 * t) * inv_mt - (a0 * t + 0.5 * sa * t * t)
+        B1, B2 = -(B1 + 0.5 * t * t) * inv_mt, -(B2 + t ** 3 * (1.0 / 3.0)) * inv_mt
     return A, B1, B2
 
 
