@@ -26,6 +26,7 @@ import pandas as pd  # noqa: E402
 from kernels.batch import DEFAULT_SEGMENT, FM3_SLIP_SEGMENT  # noqa: E402
 from kernels.engine import ensure_taichi  # noqa: E402
 
+from . import against  # noqa: E402
 from . import crosscheck as xcheck  # noqa: E402
 from . import rerun_log  # noqa: E402
 from .buildings import G, Building  # noqa: E402
@@ -52,6 +53,7 @@ PEAK_LINES = (
     ("energy_error", "energy balance error (relative)", ""),
 )
 BENCH_MODELS = ("FM1", "FM2", "FM3")
+BENCH_CHECK = 5  # simulations per model checked against the reference solver, by default
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -113,14 +115,21 @@ def _parser() -> argparse.ArgumentParser:
                             "STICKSLIP_RECORDS)")
     bench.add_argument("--n", type=_count(1), default=10_000,
                        help="simulations per model (default %(default)s)")
-    bench.add_argument("--check", type=_count(0), default=5,
-                       help="simulations per model checked against the reference solver "
-                            "(default %(default)s)")
+    bench.add_argument("--check", type=_count(0),
+                       help=f"simulations per model checked against the reference solver "
+                            f"(default {BENCH_CHECK})")
     bench.add_argument("--seed", type=int, default=0, help="random seed (default %(default)s)")
     bench.add_argument("--buildings", action="store_true",
                        help="the rate with a random building in every simulation (storey "
                             "stiffnesses, masses and damping drawn around the paper's) "
                             "against one shared building, side by side")
+    bench.add_argument("--against", metavar="DIR",
+                       help="this build's rate side by side with the engine of the checkout "
+                            "DIR (e.g. a git worktree of an older commit), launch by launch "
+                            "on the same cases; no reference check")
+    bench.add_argument("--rounds", type=_count(1),
+                       help=f"with --against: launches of each engine, alternating "
+                            f"(default {against.ROUNDS})")
     bench.add_argument("--json", action="store_true", help="one JSON object per model")
     bench.set_defaults(command=_bench)
     paper_cmd = commands.add_parser(
@@ -337,10 +346,14 @@ def _count_of(n: int, noun: str, plural: str = "s") -> str:
 # --- bench -----------------------------------------------------------------------------------
 
 def _bench(args) -> None:
+    _bench_options(args)
     with blame("--record", "record"):  # a record not found is refused before the header
         record = find_record(args.record)
+    if args.against:
+        return _bench_against(args, record, against.load_engine(args.against))
     if args.buildings:
         return _bench_buildings(args, record)
+    args.check = BENCH_CHECK if args.check is None else args.check
     if not args.json:
         print(f"{BENCH_BUILDING}, first {BENCH_DURATION:g} s of {record.stem}, {args.n} "
               f"simulations per model, segments of {DEFAULT_SEGMENT:g} s (FM3 slip "
@@ -352,6 +365,37 @@ def _bench(args) -> None:
         result = benchmark(model, n=args.n, check=args.check, record=str(record),
                            seed=args.seed)
         print(json.dumps(_json_safe(result)) if args.json else _bench_line(result), flush=True)
+
+
+def _bench_options(args) -> None:
+    """--against compares two engines' rates: not with --buildings, nor with a reference
+    check; --rounds is its own."""
+    if args.against is None:
+        if args.rounds is not None:
+            raise InputError("only with --against DIR", source="--rounds")
+        return
+    for given, flag in ((args.buildings, "--buildings"), (args.check is not None, "--check")):
+        if given:
+            raise InputError(f"compares the two engines' rates only, without {flag}; run "
+                             f"bench {flag} on its own", source="--against")
+
+
+def _bench_against(args, record, other) -> None:
+    rounds = against.ROUNDS if args.rounds is None else args.rounds
+    if not args.json:
+        print(f"{BENCH_BUILDING}, first {BENCH_DURATION:g} s of {record.stem}, {args.n} "
+              f"simulations per model, seed {args.seed}: this build against {other.where}, "
+              f"{rounds} launches each, alternating")
+        print(f"{'model':<6}{'n':>8}{'sims/s':>10}{'against':>10}{'ratio':>7}"
+              f"{'quartiles':>15}{'peak_rel_diff':>15}{'transitions_diff':>18}")
+    for model in BENCH_MODELS:
+        r = against.compare(model, other, n=args.n, rounds=rounds, record=str(record),
+                            seed=args.seed)
+        quartiles = f"[{r['ratio_q1']:.3f}, {r['ratio_q3']:.3f}]"
+        print(json.dumps(r) if args.json else
+              f"{r['model']:<6}{r['n']:>8}{r['sims_per_s']:>10.0f}{r['against_sims_per_s']:>10.0f}"
+              f"{r['ratio']:>7.3f}{quartiles:>15}{r['peak_rel_diff']:>15.2e}"
+              f"{r['transitions_diff']:>18}", flush=True)
 
 
 def _bench_buildings(args, record) -> None:

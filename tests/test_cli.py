@@ -7,6 +7,8 @@ and the value, before anything is simulated.
 """
 import json
 import math
+import shutil
+from pathlib import Path
 
 import pandas as pd
 import pytest
@@ -161,6 +163,58 @@ def test_bench_buildings_prints_both_rates_side_by_side(elcentro, capsys):
         name, n, shared, own, ratio, _ = line.split()
         assert (name, n) == (model, "3") and float(ratio) == pytest.approx(
             float(own) / float(shared), rel=0.02, abs=0.01)  # of the rates as printed
+
+
+ROOT = Path(__file__).resolve().parent.parent
+AGAINST_KEYS = {"model", "n", "rounds", "sims_per_s", "against_sims_per_s", "ratio", "ratio_q1",
+                "ratio_q3", "peak_rel_diff", "transitions_diff", "against", "record", "seed"}
+
+
+def bench_against(elcentro, capsys, other) -> list[dict]:
+    assert cli(["bench", "--record", elcentro, "--n", 12, "--rounds", 2, "--against", other,
+                "--json"]) == 0
+    lines = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+    assert [line["model"] for line in lines] == ["FM1", "FM2", "FM3"]
+    for line in lines:
+        assert set(line) == AGAINST_KEYS and (line["n"], line["rounds"]) == (12, 2), line
+        assert line["against"] == str(other) and line["sims_per_s"] > 0, line
+        assert line["ratio_q1"] <= line["ratio"] <= line["ratio_q3"], line
+    return lines
+
+
+def test_bench_against_this_checkout_runs_the_same_cases_to_the_same_bits(elcentro, capsys):
+    # the checkout's own kernels/, loaded a second time as another package: the same code on
+    # the same cases, so the two engines' peaks and transitions agree exactly
+    for line in bench_against(elcentro, capsys, ROOT):
+        assert (line["peak_rel_diff"], line["transitions_diff"]) == (0.0, 0), line
+
+
+def test_bench_against_a_changed_engine_shows_its_results_apart(elcentro, capsys, tmp_path):
+    # a copy of kernels/ whose launcher raises every mu_d by 1 % (its kernels are this
+    # build's, so Taichi loads them from its cache): the bench must run the copy, not this
+    # build twice, and say how far apart they are (peaks 3.5e-2 to 0.27 on 20 cases)
+    shutil.copytree(ROOT / "kernels", tmp_path / "kernels",
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    launcher = tmp_path / "kernels" / "batch.py"
+    text = launcher.read_text()
+    changed = text.replace("    sims = batch.arrays()\n",
+                           "    sims = batch.arrays()\n    sims[2][:] *= 1.01  # mu_d\n")
+    assert changed != text
+    launcher.write_text(changed)
+    for line in bench_against(elcentro, capsys, tmp_path):
+        assert line["peak_rel_diff"] > 1e-3 and line["transitions_diff"] > 0, line
+
+
+@pytest.mark.parametrize("flags, fragments", [
+    (["--against", "{tmp}"], ["--against", "no kernels/ package", "git worktree add"]),
+    (["--against", "{root}", "--check", 2], ["--against", "without --check"]),
+    (["--against", "{root}", "--buildings"], ["--against", "without --buildings"]),
+    (["--rounds", 3], ["--rounds", "only with --against"]),
+])
+def test_bench_against_refuses_what_it_cannot_compare(elcentro, capsys, tmp_path, flags,
+                                                      fragments):
+    flags = [str(f).format(tmp=tmp_path, root=ROOT) for f in flags]
+    assert_refused(["bench", "--record", elcentro, "--n", 2, *flags], capsys, *fragments)
 
 
 # --- bad input: exit code 2, one line naming the field or file and the value -------------------

@@ -5,7 +5,8 @@ from pathlib import Path
 ANALYSIS = Path(__file__).resolve().parent.parent / "analysis"
 # A room may import only rooms of a lower rank (and, inside a wing, its own modules).
 RANK = {"errors": 0, "files": 1, "pdf": 1, "buildings": 1, "reference": 1, "motions": 1,
-        "runs": 2, "rerun_log": 2, "study": 3, "paper": 3, "crosscheck": 3, "cli": 4}
+        "runs": 2, "rerun_log": 2, "study": 3, "paper": 3, "crosscheck": 3, "against": 3,
+        "cli": 4}
 
 
 def _module(path: Path) -> list[str]:
