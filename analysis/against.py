@@ -66,7 +66,7 @@ def load_engine(root) -> Engine:
         for module, attr in ((batch, "run_batch"), (batch, "PackedRecords"), (batch, "Batch"),
                              (modal, "phase_systems")):
             getattr(module, attr)
-    except (ImportError, AttributeError) as exc:
+    except (ImportError, AttributeError, SyntaxError) as exc:
         raise InputError(f"{root}/kernels is not an engine this bench can run ({exc})",
                          source="--against") from None
     return Engine(str(root), batch, modal)
@@ -87,6 +87,10 @@ def compare(model: str, other: Engine, *, n: int, rounds: int, record: str, seed
     except (TypeError, ValueError) as exc:
         raise InputError(f"{other.where}/kernels does not run this bench's batch ({exc})",
                          source="--against") from None
+    missing = [k for k in (*CHECKED_PEAKS, "transitions") if k not in peaks[1]]
+    if missing:
+        raise InputError(f"{other.where}/kernels gives no {', '.join(missing)}",
+                         source="--against")
     rates = [[], []]
     for r in range(rounds):
         for e in ((0, 1) if r % 2 == 0 else (1, 0)):

@@ -205,6 +205,16 @@ def test_bench_against_a_changed_engine_shows_its_results_apart(elcentro, capsys
         assert line["peak_rel_diff"] > 1e-3 and line["transitions_diff"] > 0, line
 
 
+def test_bench_against_refuses_a_checkout_whose_kernels_are_not_an_engine(elcentro, capsys,
+                                                                          tmp_path):
+    (tmp_path / "kernels").mkdir()
+    init = tmp_path / "kernels" / "__init__.py"
+    for text, fragment in (("def broken(:\n", "invalid syntax"), ("", "batch")):
+        init.write_text(text)
+        assert_refused(["bench", "--record", elcentro, "--n", 2, "--against", tmp_path], capsys,
+                       "--against", f"{tmp_path}/kernels is not an engine", fragment)
+
+
 @pytest.mark.parametrize("flags, fragments", [
     (["--against", "{tmp}"], ["--against", "no kernels/ package", "git worktree add"]),
     (["--against", "{root}", "--check", 2], ["--against", "without --check"]),
