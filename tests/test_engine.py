@@ -167,6 +167,22 @@ def test_energy_balance_closes_to_1e_6_of_the_input(elcentro30):
     assert np.all(res.peaks["energy_error"] < 1e-6), res.peaks["energy_error"]
 
 
+def test_fm3_energy_balance_takes_each_slip_segments_own_friction_rate(elcentro30):
+    # The corrected trapezoid rule needs the friction power's rate at a slip segment's start
+    # under that segment's own ramp (s1 ub' + F ub''), not the last segment's at its end (the
+    # two ramps' slopes differ). Over 100 FM3 cases as the bench draws them, at 2 segments a
+    # record step (FM3's slip segments of 0.01 s), the median error measured 1.3e-6; with
+    # the last segment's rate 1.6e-5 (at 8 segments 1.1e-7 against 3.6e-7, both below the
+    # check above; at 1 segment 4.4e-5 against 2.6e-5, where the errors cancel). 4e-6 allowed.
+    rec = elcentro30
+    rng = np.random.default_rng(3)
+    mu_d = rng.uniform(0.02, 0.10, 100)
+    res = simulate(paper_4story(), rec.acc, rec.dt, FM3, mu_d=mu_d,
+                   mu_s=mu_d * rng.uniform(1.5, 2.5, 100), scale=rng.uniform(0.5, 2.0, 100),
+                   substeps=2)
+    assert np.median(res.peaks["energy_error"]) < 4e-6
+
+
 CASES = [  # (model, mu_d, mu_s, v_s, delta, intensity factor)
     (FM1, 0.05, 0.05, 0.08, 1.0, 1.0), (FM2, 0.05, 0.10, 0.0423, 1.0, 1.0),
     (FM3, 0.05, 0.10, 0.0423, 1.0, 1.0), (FM2, 0.02, 0.05, 0.0423, 1.0, 2.0),
@@ -634,6 +650,29 @@ def test_accurate_factors_keep_full_precision_on_tiny_steps(taichi):
                         worst_plain = max(worst_plain, err)
     assert worst <= 1e-13
     assert worst_plain > 1e-6  # the cancellation accurate_factors is there for
+
+
+@pytest.mark.parametrize("mu_d, ratio, v_s, scale", [(0.05, 2.0, 0.0423, 1.0),
+                                                     (0.02, 2.5, 0.08, 2.0), (0.1, 1.5, 0.0423, 0.5)])
+def test_fm3_friction_at_each_slip_segments_end_is_the_stribeck_law_of_the_speed_there(
+        elcentro30, mu_d, ratio, v_s, scale):
+    # The collocation puts the ramp's end on the law (eq. 3) at the end speed, and it is
+    # solved to round-off: in every logged slip row (segment ends of h_s or h, and events;
+    # not within 1e-6 m/s of a halt) measured at most 1e-16 F_N; with its Newton solve
+    # stopped after one step, up to 7.8e-6 F_N (peaks then 2.5e-5 apart, below what the
+    # reference tests can tell). 1e-15 F_N allowed.
+    rec = elcentro30
+    b = paper_4story()
+    res = simulate(b, rec.acc, rec.dt, FM3, mu_d=mu_d, mu_s=ratio * mu_d, v_s=v_s, scale=scale,
+                   history=[0])
+    h = res.histories[0]
+    F_N = phase_systems(b.M_f, b.K_f, b.C_f, b.base_mass).m_t * 9.81  # run_batch's g
+    F_d, F_s = mu_d * F_N, ratio * mu_d * F_N
+    v = h["base_vel"]
+    sliding = (h["phase"] == 1) & (np.abs(v) > 1e-6)
+    law = np.sign(v) * (F_d + (F_s - F_d) * np.exp(-np.abs(v) / v_s))
+    assert sliding.sum() > 50
+    assert np.max(np.abs(h["friction"] - law)[sliding]) < 1e-15 * F_N
 
 
 def test_fm3_without_stiction_is_coulomb_friction(elcentro30):

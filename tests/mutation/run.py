@@ -109,7 +109,11 @@ KERNEL_TESTS = ("tests/test_physics_references.py::"
                 "tests/test_engine.py::"
                 "test_a_holding_force_that_dips_inside_a_segment_breaks_away_at_its_first_crossing",
                 "tests/test_engine.py::"
-                "test_above_the_calm_speed_no_slip_segment_is_stiff_and_just_above_it_nearly_is")
+                "test_above_the_calm_speed_no_slip_segment_is_stiff_and_just_above_it_nearly_is",
+                "tests/test_engine.py::"
+                "test_fm3_energy_balance_takes_each_slip_segments_own_friction_rate",
+                "tests/test_engine.py::"
+                "test_fm3_friction_at_each_slip_segments_end_is_the_stribeck_law_of_the_speed_there")
 
 # (file, the line as it is, the line as mutated, the bug it stands for)
 KERNEL_MUTANTS = (
@@ -146,6 +150,9 @@ KERNEL_MUTANTS = (
     ("kernels/engine.py", "            F0, dF0 = stribeck_force(d, v_start, F_d, F_s, vs, dl)",
      "            F0, dF0 = stribeck_force(d, v_end, F_d, F_s, vs, dl)",
      "an FM3 slip segment's halvings taking the law's slope at the end speed for the start's"),
+    ("kernels/engine.py", "                                dP0[2] = s1 * vb + F * ab0",
+     "                                dP0[2] = dP0[2]",
+     "an FM3 slip segment's energy quadrature taking the last segment's friction-power rate"),
 )
 
 
