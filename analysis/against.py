@@ -21,7 +21,7 @@ import kernels.modal
 
 from .buildings import G, Building
 from .errors import InputError
-from .runs import CHECKED_PEAKS, _batch, bench_cases, simulate
+from .runs import CHECKED_PEAKS, bench_cases, engine_batch, simulate
 
 ROUNDS = 6  # launches of each engine by default, in the order ABBA AB...
 
@@ -80,9 +80,9 @@ def compare(model: str, other: Engine, *, n: int, rounds: int, record: str, seed
     cases = bench_cases(model, n, record, np.random.default_rng(seed))
     first = simulate(cases[:1])  # the building and record, loaded as the bench loads them
     building, rec = first.buildings[0], first.records[0]
-    sims = _batch(cases, [0] * n)
-    launches = [engine.launch(building, rec.acc, rec.dt, sims) for engine in (THIS, other)]
+    sims = engine_batch(cases, [0] * n)
     try:
+        launches = [engine.launch(building, rec.acc, rec.dt, sims) for engine in (THIS, other)]
         peaks = [launch() for launch in launches]  # each compiles (or loads) its kernels
     except (TypeError, ValueError) as exc:
         raise InputError(f"{other.where}/kernels does not run this bench's batch ({exc})",

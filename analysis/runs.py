@@ -415,12 +415,13 @@ def _launch(launch: _Launch, cases: list[SimulationParams], history: tuple[int, 
     b = launch.building
     systems = engine_systems(b)
     packed = PackedRecords.pack([(r.acc, r.dt) for r in launch.records])
-    batch = _batch([cases[row] for row in launch.rows], launch.record_of_row)
+    batch = engine_batch([cases[row] for row in launch.rows], launch.record_of_row)
     wanted = [j for j, row in enumerate(launch.rows) if row in history]
     return run_batch(systems, packed, batch, g=G, history=wanted)
 
 
-def _batch(chosen: list[SimulationParams], record_of_row: list[int]) -> Batch:
+def engine_batch(chosen: list[SimulationParams], record_of_row: list[int]) -> Batch:
+    """The engine's batch of the cases (record_of_row: each one's record in the launch)."""
     column = lambda f: np.array([getattr(p, f) for p in chosen], dtype=float)  # noqa: E731
     return Batch(model=np.array([MODELS[p.model] for p in chosen], dtype=np.int32),
                  mu_d=column("mu_d"), mu_s=column("mu_s"), v_s=column("v_s"),
@@ -496,7 +497,7 @@ def benchmark_buildings(model: str, *, n: int, record: str = BENCH_RECORD,
     first = simulate(cases[:1])  # compiles (or loads) the kernel
     base, packed = first.buildings[0], PackedRecords.pack([(first.records[0].acc,
                                                             first.records[0].dt)])
-    batch = _batch(cases, [0] * n)
+    batch = engine_batch(cases, [0] * n)
     start = time.perf_counter()
     members = [family_member(base, **{k: float(rng.uniform(*r)) for k, r in BENCH_FAMILY.items()})
                for _ in range(n)]

@@ -192,7 +192,7 @@ def test_bench_against_this_checkout_runs_the_same_cases_to_the_same_bits(elcent
 def test_bench_against_a_changed_engine_shows_its_results_apart(elcentro, capsys, tmp_path):
     # a copy of kernels/ whose launcher raises every mu_d by 1 % (its kernels are this
     # build's, so Taichi loads them from its cache): the bench must run the copy, not this
-    # build twice, and say how far apart they are (peaks 3.5e-2 to 0.27 on 20 cases)
+    # build twice, and say how far apart they are (peaks 3.5e-2 to 0.27 apart on 20 cases)
     shutil.copytree(ROOT / "kernels", tmp_path / "kernels",
                     ignore=shutil.ignore_patterns("__pycache__"))
     launcher = tmp_path / "kernels" / "batch.py"
