@@ -79,6 +79,18 @@ def test_pgv_and_arias_of_a_sine():
     assert intensity.arias_time(record, 0.45) == pytest.approx(0.45 * duration, abs=period / 4)
 
 
+def test_arias_time_inside_the_step_that_holds_all_the_energy():
+    # Arias intensity arriving in one step only (the last: a single nonzero sample), its
+    # cumulative taken linear between samples: t(f) = t_(N-2) + f dt. The harmonic record
+    # above cannot tell the total from the total one sample earlier (a mutant that survived).
+    acc = np.zeros(101)
+    acc[-1] = 2.0
+    record = Record("last-step", 0.01, acc, "m/s^2", "test")
+    for fraction in (0.05, 0.45, 0.95):
+        assert intensity.arias_time(record, fraction) == pytest.approx(
+            0.99 + fraction * 0.01, rel=1e-12)
+
+
 def test_measure_units_and_scale_factor_round_trip(elcentro):
     record = read_record(elcentro)
     assert intensity.measure("pga", record) == pytest.approx(0.34844, rel=1e-4)  # README
