@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import importlib
 import importlib.util
+import itertools
 import sys
 import time
 from dataclasses import dataclass, fields
@@ -24,6 +25,7 @@ from .errors import InputError
 from .runs import CHECKED_PEAKS, bench_cases, engine_batch, simulate
 
 ROUNDS = 6  # launches of each engine by default, in the order ABBA AB...
+_LOADED = itertools.count()  # checkouts loaded in this process: each its own package name
 
 
 @dataclass(frozen=True)
@@ -55,7 +57,7 @@ def load_engine(root) -> Engine:
     if not init.is_file():
         raise InputError(f"{root} has no kernels/ package: give a checkout of stickslip, "
                          "e.g. from `git worktree add DIR COMMIT`", source="--against")
-    name = f"stickslip_against_{sum(m.startswith('stickslip_against_') for m in sys.modules)}"
+    name = f"stickslip_against_{next(_LOADED)}"
     spec = importlib.util.spec_from_file_location(name, init,
                                                   submodule_search_locations=[str(init.parent)])
     package = importlib.util.module_from_spec(spec)

@@ -355,8 +355,7 @@ def _bench(args) -> None:
         return _bench_buildings(args, record)
     args.check = BENCH_CHECK if args.check is None else args.check
     if not args.json:
-        print(f"{BENCH_BUILDING}, first {BENCH_DURATION:g} s of {record.stem}, {args.n} "
-              f"simulations per model, segments of {DEFAULT_SEGMENT:g} s (FM3 slip "
+        print(f"{_bench_cases(args, record)}, segments of {DEFAULT_SEGMENT:g} s (FM3 slip "
               f"{FM3_SLIP_SEGMENT:g} s: the engine's default), "
               f"seed {args.seed}")
         print(f"{'model':<6}{'n':>8}{'sims/s':>10}{'compile_s':>11}{'run_s':>8}"
@@ -365,6 +364,12 @@ def _bench(args) -> None:
         result = benchmark(model, n=args.n, check=args.check, record=str(record),
                            seed=args.seed)
         print(json.dumps(_json_safe(result)) if args.json else _bench_line(result), flush=True)
+
+
+def _bench_cases(args, record) -> str:
+    """The start of each bench header: the building, the record and the simulations."""
+    return (f"{BENCH_BUILDING}, first {BENCH_DURATION:g} s of {record.stem}, {args.n} "
+            f"simulations per model")
 
 
 def _bench_options(args) -> None:
@@ -383,9 +388,8 @@ def _bench_options(args) -> None:
 def _bench_against(args, record, other) -> None:
     rounds = against.ROUNDS if args.rounds is None else args.rounds
     if not args.json:
-        print(f"{BENCH_BUILDING}, first {BENCH_DURATION:g} s of {record.stem}, {args.n} "
-              f"simulations per model, seed {args.seed}: this build against {other.where}, "
-              f"{rounds} launches each, alternating")
+        print(f"{_bench_cases(args, record)}, seed {args.seed}: this build against "
+              f"{other.where}, {rounds} launches each, alternating")
         print(f"{'model':<6}{'n':>8}{'sims/s':>10}{'against':>10}{'ratio':>7}"
               f"{'quartiles':>15}{'peak_rel_diff':>15}{'transitions_diff':>18}")
     for model in BENCH_MODELS:
@@ -401,8 +405,7 @@ def _bench_against(args, record, other) -> None:
 def _bench_buildings(args, record) -> None:
     if not args.json:
         family = ", ".join(f"{k} U({lo:g}, {hi:g})" for k, (lo, hi) in BENCH_FAMILY.items())
-        print(f"{BENCH_BUILDING}, first {BENCH_DURATION:g} s of {record.stem}, {args.n} "
-              f"simulations per model, seed {args.seed}: one shared building against a "
+        print(f"{_bench_cases(args, record)}, seed {args.seed}: one shared building against a "
               f"building of its own in every simulation ({family})")
         print(f"{'model':<6}{'n':>8}{'shared sims/s':>15}{'own sims/s':>12}{'ratio':>7}"
               f"{'systems_s':>11}")

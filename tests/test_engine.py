@@ -666,7 +666,7 @@ def test_fm3_friction_at_each_slip_segments_end_is_the_stribeck_law_of_the_speed
     res = simulate(b, rec.acc, rec.dt, FM3, mu_d=mu_d, mu_s=ratio * mu_d, v_s=v_s, scale=scale,
                    history=[0])
     h = res.histories[0]
-    F_N = phase_systems(b.M_f, b.K_f, b.C_f, b.base_mass).m_t * 9.81  # run_batch's g
+    F_N = phase_systems(b.M_f, b.K_f, b.C_f, b.base_mass).m_t * G  # run_batch's default g
     F_d, F_s = mu_d * F_N, ratio * mu_d * F_N
     v = h["base_vel"]
     sliding = (h["phase"] == 1) & (np.abs(v) > 1e-6)
