@@ -204,7 +204,10 @@ def stribeck_ramp(nm: ti.template(), pend: ti.template(), rising: ti.template(),
                   halting: ti.i32, dF_guess: ti.f64):
     """(s1, s2, slid, v_end): the collocated friction ramp over a slip segment of length tau,
     from a first guess of slope dF_guess, and the base speed it gives at the end. slid is
-    False when the base would halt inside the segment (an event for the caller). With
+    False when the base would halt inside the segment (an event for the caller): when the
+    converged ramp's speed at the middle or the end is wrong-signed, never on an iterate's:
+    a first guess that overshoots F_s (the slope of a fast deceleration carried into a slow
+    one) turns the speed of a slip that slides on past the segment's end. With
     halting = 1 the segment ends at the halt: F(tau) = d F_s. Under a rising law (F_s < F_d:
     the template rising, the kernel's friction family) Newton runs in the law's variable
     instead (rising_collocation). rows_mid, rows_end: speed_rows at tau / 2 and tau."""
@@ -227,12 +230,13 @@ def stribeck_ramp(nm: ti.template(), pend: ti.template(), rising: ti.template(),
             s1, s2 = ramp(F0, F_mid, F_end, inv_tau)
             v_mid = Am + B1m * s1 + B2m * s2
             v_end = Ae + B1e * s1 + B2e * s2
-            if d * v_mid <= 0.0 or (halting == 0 and d * v_end <= 0.0):
+            if halting == 1 and d * v_mid <= 0.0:
                 slid = False
-                if halting == 1:
-                    F_mid = d * F_s  # past the halt: the law's limit at v -> 0
+                F_mid = d * F_s  # past the halt: the law's limit at v -> 0
                 break
-            law_mid, k_mid = stribeck_force(d, v_mid, F_d, F_s, vs, dl)
+            # a wrong-signed speed takes the law at rest (d F_s): an iterate's speed says
+            # nothing of the halt, only the converged ramp's does (below)
+            law_mid, k_mid = stribeck_force(d, ti.max(d * v_mid, 0.0), F_d, F_s, vs, dl)
             R_mid = F_mid - law_mid
             J11 = 1.0 - k_mid * jm_m
             if halting == 1:
@@ -240,7 +244,7 @@ def stribeck_ramp(nm: ti.template(), pend: ti.template(), rising: ti.template(),
                 if ti.abs(R_mid) < COLLOCATION_TOL * F_N:
                     break
             else:
-                law_end, k_end = stribeck_force(d, v_end, F_d, F_s, vs, dl)
+                law_end, k_end = stribeck_force(d, ti.max(d * v_end, 0.0), F_d, F_s, vs, dl)
                 R_end = F_end - law_end
                 J12, J21, J22 = -k_mid * jm_e, -k_end * je_m, 1.0 - k_end * je_e
                 inv_det = 1.0 / (J11 * J22 - J12 * J21)
@@ -249,4 +253,8 @@ def stribeck_ramp(nm: ti.template(), pend: ti.template(), rising: ti.template(),
                 if ti.abs(R_mid) + ti.abs(R_end) < COLLOCATION_TOL * F_N:
                     break
     s1, s2 = ramp(F0, F_mid, F_end, inv_tau)
-    return s1, s2, slid, Ae + B1e * s1 + B2e * s2
+    v_end = Ae + B1e * s1 + B2e * s2
+    if ti.static(not rising):
+        if halting == 0:
+            slid = d * (Am + B1m * s1 + B2m * s2) > 0.0 and d * v_end > 0.0
+    return s1, s2, slid, v_end

@@ -675,6 +675,27 @@ def test_fm3_friction_at_each_slip_segments_end_is_the_stribeck_law_of_the_speed
     assert np.max(np.abs(h["friction"] - law)[sliding]) < 1e-15 * F_N
 
 
+# Two of `stickslip bench`'s FM3 cases (the 874th and 1 095th of bench_cases("FM3", 2000)
+# with seed 0), each with a slip that slows nearly to a halt just past a segment's end
+@pytest.mark.parametrize("mu_d, mu_s, scale", [
+    (0.02195907681583865, 0.04258665540161344, 0.5454527321974982),
+    (0.02140783811818439, 0.04138757105879174, 1.2422525351203686)])
+def test_fm3_halts_where_the_reference_solver_halts(elcentro, mu_d, mu_s, scale):
+    # Every breakaway, halt and reversal against the reference solver's events over El
+    # Centro's first 5 s: measured within 2.7e-6 s and 8.3e-6 s (a slow halt's time is
+    # sensitive), the others within 1.3e-6 s; 2.5e-5 s allowed. When the halt was decided
+    # on the collocation's first Newton iterate whose speed had turned (the guess's slope
+    # overshot F_s), the slip was halted at the segment's end, 2.1e-4 s and 5.1e-4 s early.
+    rec = load_record(str(elcentro), duration=5.0)
+    b = paper_4story()
+    res = simulate(b, rec.acc, rec.dt, FM3, mu_d=mu_d, mu_s=mu_s, scale=scale, history=[0])
+    ref = reference_response(b.M_f, b.K_f, b.C_f, b.base_mass, rec.acc * scale, rec.dt, "FM3",
+                             mu_d, mu_s=mu_s, v_s=0.0423)
+    engine = event_times(res.histories[0])
+    assert len(engine) == len(ref.events) > 10
+    assert np.max(np.abs(engine - [t for t, _ in ref.events])) < 2.5e-5
+
+
 def test_fm3_without_stiction_is_coulomb_friction(elcentro30):
     # F_s = F_d: the Stribeck decay has no amplitude, so FM3 is FM1 (eq. 3), though it runs
     # in FM3's decaying-law kernel with its collocated ramps. (The rising law's kernel takes
