@@ -113,7 +113,8 @@ KERNEL_TESTS = ("tests/test_physics_references.py::"
                 "tests/test_engine.py::"
                 "test_fm3_energy_balance_takes_each_slip_segments_own_friction_rate",
                 "tests/test_engine.py::"
-                "test_fm3_friction_at_each_slip_segments_end_is_the_stribeck_law_of_the_speed_there")
+                "test_fm3_friction_at_each_slip_segments_end_is_the_stribeck_law_of_the_speed_there",
+                "tests/test_engine.py::test_fm3_halts_where_the_reference_solver_halts")
 
 # (file, the line as it is, the line as mutated, the bug it stands for)
 KERNEL_MUTANTS = (
@@ -131,6 +132,9 @@ KERNEL_MUTANTS = (
      "the collocation's Newton solve stopped after one step"),
     ("kernels/stribeck.py", "2.0 * (F0 - 2.0 * F_mid + F_end) * (inv_tau * inv_tau)",
      "2.0 * (F0 - 2.0 * F_mid - F_end) * (inv_tau * inv_tau)", "the quadratic friction ramp's curvature wrong"),
+    ("kernels/stribeck.py", "            if halting == 1 and d * v_mid <= 0.0:",
+     "            if d * v_mid <= 0.0 or (halting == 0 and d * v_end <= 0.0):",
+     "FM3's halt decided on the collocation's first iterate whose speed turned"),
     ("kernels/phases.py", "        g = d * q - F_s", "        g = d * q - 0.5 * F_s",
      "breakaway at half the breakaway force"),
     ("kernels/phases.py", "        x1[n + i] = x[n + i] + eps * acc[i] + h2 * jk[i]",
