@@ -230,10 +230,6 @@ def stribeck_ramp(nm: ti.template(), pend: ti.template(), rising: ti.template(),
             s1, s2 = ramp(F0, F_mid, F_end, inv_tau)
             v_mid = Am + B1m * s1 + B2m * s2
             v_end = Ae + B1e * s1 + B2e * s2
-            if halting == 1 and d * v_mid <= 0.0:
-                slid = False
-                F_mid = d * F_s  # past the halt: the law's limit at v -> 0
-                break
             # a wrong-signed speed takes the law at rest (d F_s): an iterate's speed says
             # nothing of the halt, only the converged ramp's does (below)
             law_mid, k_mid = stribeck_force(d, ti.max(d * v_mid, 0.0), F_d, F_s, vs, dl)

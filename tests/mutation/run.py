@@ -132,9 +132,9 @@ KERNEL_MUTANTS = (
      "the collocation's Newton solve stopped after one step"),
     ("kernels/stribeck.py", "2.0 * (F0 - 2.0 * F_mid + F_end) * (inv_tau * inv_tau)",
      "2.0 * (F0 - 2.0 * F_mid - F_end) * (inv_tau * inv_tau)", "the quadratic friction ramp's curvature wrong"),
-    ("kernels/stribeck.py", "            if halting == 1 and d * v_mid <= 0.0:",
-     "            if d * v_mid <= 0.0 or (halting == 0 and d * v_end <= 0.0):",
-     "FM3's halt decided on the collocation's first iterate whose speed turned"),
+    ("kernels/stribeck.py", "            R_mid = F_mid - law_mid\n",
+     "            R_mid = F_mid - law_mid\n            if d * v_mid <= 0.0 or d * v_end <= 0.0:\n"
+     "                break\n", "FM3's halt decided on the collocation's first iterate whose speed turned"),
     ("kernels/phases.py", "        g = d * q - F_s", "        g = d * q - 0.5 * F_s",
      "breakaway at half the breakaway force"),
     ("kernels/phases.py", "        x1[n + i] = x[n + i] + eps * acc[i] + h2 * jk[i]",
