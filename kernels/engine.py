@@ -35,9 +35,9 @@ from . import frontend
 from .friction import COULOMB, DECAYING, FM3, RISING, breakaway_force, sliding_force, stribeck_force
 from .modal import SLIP, STICK
 from .phases import (advance, event_g, floor_moment, floor_momentum, holding_force, input_rate, jerk,
-                     largest_rate, locate_event, phase_signal, phase_signal_curvature,
-                     phase_signal_value, rates)
-from .propagate import accurate_factors, hermite_extremum, load_phase, modal, modal_factors
+                     largest_rate, locate_event, phase_signal, phase_signal_curvature, rates)
+from .propagate import (accurate_factors, hermite_critical_points, hermite_curvature, hermite_extremum,
+                        hermite_value, load_phase, modal, modal_factors)
 from .stribeck import collocation_rows, speed_rows, stribeck_ramp
 
 OUTPUTS = ("base_disp_max", "top_disp_max", "top_acc_max", "drift_max", "base_disp_residual",
@@ -46,6 +46,9 @@ HISTORY = ("time", "ground_acc", "base_disp", "base_vel", "friction", "phase")  
 MAX_EVENTS_PER_SEGMENT = 32
 TIME_EPS = 1e-14  # s: a rest of a segment shorter than this is round-off, not time
 GRAZE = 1e-3  # an interior extremum of the phase signal this close to its threshold is checked
+GRAZE_VARIATION = 0.05  # and this close against its variation over the segment (tau |rate|)
+GRAZE_STEPS = 8  # secant steps to the true extremum of a graze's phase signal (most take 3 or 4)
+GRAZE_TIME = 1e-10  # s: and the step at which it is there
 STIFFNESS_TAU = 0.25  # FM3: largest |dF/dv| tau / m_b of a slip segment
 MIN_FRACTION = 1.0 / 64.0  # FM3: the shortest slip segment, as a fraction of a full one
 # a rising law with delta < 1 starts each slip with friction rising as t^(2 delta): the
@@ -316,17 +319,37 @@ def next_segment(j: ti.i32, k: ti.i32, substeps: ti.i32):
 
 
 @ti.func
+def approach(phase: ti.i32, q: ti.f64, d: ti.f64, F_hold: ti.f64):
+    """(g, d_q): the event function at phase signal q and the sliding direction it takes."""
+    d_q = d
+    if phase == STICK:
+        d_q = 1.0 if q > 0.0 else -1.0
+    return event_g(phase, q, d_q, F_hold), d_q
+
+
+@ti.func
 def interior_approach(phase: ti.i32, sig0: ti.f64, dsig0: ti.f64, sig1: ti.f64, dsig1: ti.f64, d: ti.f64,
                       F_hold: ti.f64, tau: ti.f64):
     """(theta, d_in): where inside a segment (theta in (0, 1), -1: nowhere) the cubic Hermite
-    interpolant of the phase signal has an extremum within GRAZE of the phase's end, and the
-    sliding direction there."""
-    theta, sig_in = hermite_extremum(sig0, dsig0, sig1, dsig1, tau)
-    d_in = d
-    if phase == STICK:
-        d_in = 1.0 if sig_in > 0.0 else -1.0
-    if not (theta > 0.0 and event_g(phase, sig_in, d_in, F_hold) > -GRAZE * (ti.abs(sig0) + ti.abs(sig1))):
-        theta = -1.0
+    interpolant of the phase signal has an extremum near the phase's end (GRAZE,
+    GRAZE_VARIATION), and the sliding direction there. Of two extrema (a dip and a rise
+    inside, the rates at the ends of one sign) the nearer: a slip under FM1 that slowed to a
+    halt and would have sped up again inside one segment was missed."""
+    band = GRAZE * (ti.abs(sig0) + ti.abs(sig1)) + GRAZE_VARIATION * tau * (ti.abs(dsig0) + ti.abs(dsig1))
+    g0, _ = approach(phase, sig0, d, F_hold)
+    g1, _ = approach(phase, sig1, d, F_hold)
+    theta, d_in = -1.0, d
+    # the cheap test first (may_peak_inside's bound): most segments' interpolants stay clear
+    if ti.max(g0, g1) + 0.15 * tau * (ti.abs(dsig0) + ti.abs(dsig1)) > -band:
+        ta, tb = hermite_critical_points(sig0, dsig0, sig1, dsig1, tau)
+        g_a, d_a = approach(phase, hermite_value(sig0, dsig0, sig1, dsig1, tau, ta), d, F_hold)
+        g_b, d_b = approach(phase, hermite_value(sig0, dsig0, sig1, dsig1, tau, tb), d, F_hold)
+        g_in = g_a
+        theta, d_in = ta, d_a
+        if tb > 0.0 and (ta < 0.0 or g_b > g_a):
+            theta, g_in, d_in = tb, g_b, d_b
+        if not (theta > 0.0 and g_in > -band):
+            theta = -1.0
     return theta, d_in
 
 
@@ -684,22 +707,40 @@ def simulate_kernel(
                         if not event and (phase == STICK or vb != 0.0):
                             theta, d_in = interior_approach(phase, sig0, dsig0, sig1, dsig1, d, F_hold, tau)
                             if theta > 0.0:
+                                # the true signal's extremum decides, found by secant steps on its
+                                # rate from the interpolant's (the first on the interpolant's
+                                # curvature): over a 0.02 s segment the interpolant's extremum is
+                                # tenths of a newton off, more than a graze may pass F_s by, and
+                                # the true state at its time missed a breakaway (GRAZE_STEPS)
                                 t_in = theta * tau
-                                fac_in = modal_factors(nm, lam_c, t_in)
-                                y_in, x_in, ub_in, vb_in = advance(n, nm, pend, V_c, beta_c, betag_c, floor, bi,
-                                                                   m_t, phase, fac_in, y, x, ub, vb, F, s1,
-                                                                   s2, a0, sa, t_in)
-                                if event_g(phase, phase_signal_value(n, pend, floor, bi, m_b, k_p, phase, x_in,
-                                                                     ub_in, vb_in, a0 + sa * t_in),
-                                           d_in, F_hold) >= creep:
-                                    event = True
-                                    d = d_in
-                                    hi = t_in
+                                curv = hermite_curvature(sig0, dsig0, sig1, dsig1, tau, theta)
+                                t_prev, r_prev = -1.0, 0.0
+                                for _ in range(GRAZE_STEPS):
+                                    fac_in = modal_factors(nm, lam_c, t_in)
+                                    y_in, x_in, ub_in, vb_in = advance(n, nm, pend, V_c, beta_c, betag_c, floor,
+                                                                       bi, m_t, phase, fac_in, y, x, ub, vb, F,
+                                                                       s1, s2, a0, sa, t_in)
                                     a_in = a0 + sa * t_in
                                     acc_in, ab_in = rates(n, pend, acc_c, floor, bi, m_t, k_p, phase, x_in, ub_in,
                                                           a_in, F + (s1 + s2 * t_in) * t_in)
-                                    sig_hi, dsig_hi = phase_signal(n, pend, floor, bi, m_b, k_p, phase, x_in,
+                                    sig_in, dsig_in = phase_signal(n, pend, floor, bi, m_b, k_p, phase, x_in,
                                                                    acc_in, ub_in, vb_in, ab_in, a_in, sa)
+                                    g_in = event_g(phase, sig_in, d_in, F_hold)
+                                    if g_in >= creep:
+                                        event = True
+                                        d = d_in
+                                        hi, sig_hi, dsig_hi = t_in, sig_in, dsig_in
+                                        break
+                                    if t_prev >= 0.0:
+                                        curv = (dsig_in - r_prev) / (t_in - t_prev)
+                                    # out of reach: the signal's gain to its extremum (Newton's
+                                    # parabola), four times over, leaves it short of the threshold
+                                    if curv == 0.0 or dsig_in == 0.0 or -g_in > 2.0 * dsig_in * dsig_in / ti.abs(curv):
+                                        break
+                                    t_prev, r_prev = t_in, dsig_in
+                                    t_in = ti.min(ti.max(t_in - dsig_in / curv, TIME_EPS), tau - TIME_EPS)
+                                    if ti.abs(t_in - t_prev) <= GRAZE_TIME:
+                                        break
                         if event:
                             # the signal's curvatures at the segment's ends: the event's first guess
                             # (hermite_root) is a quintic. A graze (hi inside) takes the end's too, as

@@ -218,25 +218,62 @@ def modal(n: ti.template(), nm: ti.template(), pend: ti.template(), W: ti.templa
 
 
 @ti.func
+def hermite_coefficients(q0: ti.f64, dq0: ti.f64, q1: ti.f64, dq1: ti.f64, tau: ti.f64):
+    """(c1, c2, c3): the cubic Hermite interpolant of q over a segment of length tau (values
+    and rates at its ends) is q0 + theta (c1 + theta (c2 + theta c3)), theta in [0, 1]."""
+    c1 = tau * dq0
+    c2 = 3.0 * (q1 - q0) - tau * (2.0 * dq0 + dq1)
+    c3 = 2.0 * (q0 - q1) + tau * (dq0 + dq1)
+    return c1, c2, c3
+
+
+@ti.func
+def hermite_curvature(q0: ti.f64, dq0: ti.f64, q1: ti.f64, dq1: ti.f64, tau: ti.f64,
+                      theta: ti.f64) -> ti.f64:
+    """q'' at theta of the cubic Hermite interpolant of q over a segment of length tau."""
+    _, c2, c3 = hermite_coefficients(q0, dq0, q1, dq1, tau)
+    return (2.0 * c2 + 6.0 * c3 * theta) / (tau * tau)
+
+
+@ti.func
+def hermite_critical_points(q0: ti.f64, dq0: ti.f64, q1: ti.f64, dq1: ti.f64, tau: ti.f64):
+    """(theta_a, theta_b): the roots in (0, 1) of the rate of the cubic Hermite interpolant of
+    q over a segment of length tau, -1 for each that is not there: one where the rates at the
+    ends differ in sign, none or two where they do not (a dip and a rise inside)."""
+    c1, c2, c3 = hermite_coefficients(q0, dq0, q1, dq1, tau)
+    qa, qb = 3.0 * c3, 2.0 * c2  # p'(theta) = qa theta^2 + qb theta + c1
+    ta, tb = -1.0, -1.0
+    disc = qb * qb - 4.0 * qa * c1
+    if ti.abs(qa) <= 1e-12 * ti.abs(qb):
+        ta = -c1 / qb
+    elif disc >= 0.0:
+        root = -0.5 * (qb + ti.math.sign(qb) * ti.sqrt(disc))
+        if root != 0.0:
+            ta, tb = root / qa, c1 / root
+    if not (ta > 0.0 and ta < 1.0):
+        ta = -1.0
+    if not (tb > 0.0 and tb < 1.0):
+        tb = -1.0
+    return ta, tb
+
+
+@ti.func
+def hermite_value(q0: ti.f64, dq0: ti.f64, q1: ti.f64, dq1: ti.f64, tau: ti.f64,
+                  theta: ti.f64) -> ti.f64:
+    """The cubic Hermite interpolant of q over a segment of length tau, at theta."""
+    c1, c2, c3 = hermite_coefficients(q0, dq0, q1, dq1, tau)
+    return q0 + theta * (c1 + theta * (c2 + theta * c3))
+
+
+@ti.func
 def hermite_extremum(q0: ti.f64, dq0: ti.f64, q1: ti.f64, dq1: ti.f64, tau: ti.f64):
     """(theta, value) of the interior extremum of the cubic Hermite interpolant of q over a
     segment of length tau (values and rates at its ends), where the rate changes sign;
     theta = -1 where it does not."""
-    c1 = tau * dq0
-    c2 = 3.0 * (q1 - q0) - tau * (2.0 * dq0 + dq1)
-    c3 = 2.0 * (q0 - q1) + tau * (dq0 + dq1)
     theta, value = -1.0, q0
     if dq0 * dq1 < 0.0:
-        qa, qb = 3.0 * c3, 2.0 * c2  # p'(theta) = qa theta^2 + qb theta + c1: one root in (0, 1)
-        theta = -c1 / qb
-        disc = qb * qb - 4.0 * qa * c1
-        if ti.abs(qa) > 1e-12 * ti.abs(qb) and disc >= 0.0:
-            root = -0.5 * (qb + ti.math.sign(qb) * ti.sqrt(disc))
-            theta = root / qa
-            if not (theta > 0.0 and theta < 1.0):
-                theta = c1 / root
-        if theta > 0.0 and theta < 1.0:
-            value = q0 + theta * (c1 + theta * (c2 + theta * c3))
-        else:
-            theta = -1.0
+        ta, tb = hermite_critical_points(q0, dq0, q1, dq1, tau)
+        theta = ti.max(ta, tb)  # the one in (0, 1)
+        if theta > 0.0:
+            value = hermite_value(q0, dq0, q1, dq1, tau, theta)
     return theta, value

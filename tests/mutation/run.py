@@ -114,7 +114,9 @@ KERNEL_TESTS = ("tests/test_physics_references.py::"
                 "test_fm3_energy_balance_takes_each_slip_segments_own_friction_rate",
                 "tests/test_engine.py::"
                 "test_fm3_friction_at_each_slip_segments_end_is_the_stribeck_law_of_the_speed_there",
-                "tests/test_engine.py::test_fm3_halts_where_the_reference_solver_halts")
+                "tests/test_engine.py::test_fm3_halts_where_the_reference_solver_halts",
+                "tests/test_engine.py::"
+                "test_a_graze_inside_a_segment_is_an_event_where_the_reference_solver_has_one")
 
 # (file, the line as it is, the line as mutated, the bug it stands for)
 KERNEL_MUTANTS = (
@@ -135,6 +137,13 @@ KERNEL_MUTANTS = (
     ("kernels/stribeck.py", "            R_mid = F_mid - law_mid\n",
      "            R_mid = F_mid - law_mid\n            if d * v_mid <= 0.0 or d * v_end <= 0.0:\n"
      "                break\n", "FM3's halt decided on the collocation's first iterate whose speed turned"),
+    ("kernels/engine.py", "GRAZE_VARIATION = 0.05", "GRAZE_VARIATION = 0.0",
+     "a graze's band without the signal's variation over the segment"),
+    ("kernels/engine.py", "    if ti.max(g0, g1) + 0.15 * tau",
+     "    if dsig0 * dsig1 < 0.0 and ti.max(g0, g1) + 0.15 * tau",
+     "a graze looked for only where the signal's rates at a segment's ends differ in sign (no dip and rise)"),
+    ("kernels/engine.py", "GRAZE_STEPS = 8", "GRAZE_STEPS = 1",
+     "a graze decided by the true state at the interpolant's extremum, without the search"),
     ("kernels/phases.py", "        g = d * q - F_s", "        g = d * q - 0.5 * F_s",
      "breakaway at half the breakaway force"),
     ("kernels/phases.py", "        x1[n + i] = x[n + i] + eps * acc[i] + h2 * jk[i]",
