@@ -42,6 +42,7 @@ PEAKS = ("base_disp_max", "top_disp_max", "top_acc_max", "drift_max",
 _PEAK_MARGIN = 0.02
 _MAX_EVENTS_PER_INTERVAL = 1000   # beyond this the phase logic is chattering: stop loudly
 _GRAZE_SPACING = 2e-4   # s: dense-output samples that look for crossings between solver steps
+_GRAZE_EDGE = 1e-10    # s: a gap's maximum this near a segment's end is the end's own
 _GRAZE_SPEED = 1e-12    # m/s: a base speed this far past zero is a touch, not round-off
 _CREEP_SPEED = 1e-10    # m/s: under a creeping law (below) a slower base is held
 
@@ -340,31 +341,56 @@ def _integrate(structure: _System, acc: np.ndarray, dt: float, rtol: float):
 def _graze(structure: _System, ground, sol, t0: float, t1: float, s: int) -> float | None:
     """The first time inside (t0, t1) where the phase has ended although solve_ivp saw no sign
     change at its step ends: |F_req| rising above F_s and back within a step (stick), or the
-    base speed touching zero and leaving it on the same side (slip). Sampled every
-    _GRAZE_SPACING on the dense output, then located with brentq."""
+    base speed touching zero and leaving it on the same side (slip). The gap g (positive: the
+    phase has ended) is sampled every _GRAZE_SPACING on the dense output; a sample above zero
+    brackets a crossing, and each sampled local maximum that the parabola through it and its
+    neighbours lifts near zero is searched for the true one, which decides. Samples alone
+    missed a holding force 4e-4 N above F_s for 76 us (an FM1 bench case, the engine's
+    event). Crossings are located with brentq."""
     m = max(int(math.ceil((t1 - t0) / _GRAZE_SPACING)), 2)
-    ts = np.linspace(t0, t1, m + 1)[1:-1]
-    if len(ts) == 0:
-        return None
+    ts = np.linspace(t0, t1, m + 1)
     Y = sol(ts)
     n = structure.n
     if s == 0:
         F = (np.sum(structure.K_f @ Y[:n], axis=0) + np.sum(structure.C_f @ Y[n + 1:2 * n + 1], axis=0)
              - structure.m_b * np.array([ground(t) for t in ts]) - structure.k_p * Y[n])
         g = np.abs(F) - structure.friction.holding
-        event = lambda t: abs(_holding_force(structure, sol(t), ground(t))) - structure.friction.holding  # noqa: E731
+        gap = lambda t: abs(_holding_force(structure, sol(t), ground(t))) - structure.friction.holding  # noqa: E731
     else:
         stop = structure.friction.stop_speed
         g = stop - s * Y[-1]
-        event = lambda t: stop - s * sol(t)[-1]  # noqa: E731
-    hits = np.nonzero(g > 0.0)[0]
-    if len(hits) == 0:
-        return None
-    i = hits[0]
-    lo = ts[i - 1] if i > 0 else t0
-    if event(lo) > 0.0:
+        gap = lambda t: stop - s * sol(t)[-1]  # noqa: E731
+    if g[0] > 0.0:
         return None   # the phase starts beyond its own threshold: not a graze
-    return brentq(event, lo, ts[i], xtol=1e-14, rtol=4 * np.finfo(float).eps)
+    for i in range(m + 1):
+        if 0 < i < m and g[i] > 0.0:
+            return brentq(gap, ts[i - 1], ts[i], xtol=1e-14, rtol=4 * np.finfo(float).eps)
+        lo, hi = max(i - 1, 0), min(i + 1, m)
+        first = min(lo, m - 2)  # three samples around it: the bracket [lo, hi] and one more at an end
+        if g[i] >= g[lo] and g[i] >= g[hi] and _may_reach_zero(g[first:first + 3], lo - first - 1,
+                                                               hi - first - 1):
+            peak = minimize_scalar(lambda t: -gap(t), bounds=(ts[lo], ts[hi]), method="bounded",
+                                   options={"xatol": 1e-13})
+            if -peak.fun > 0.0 and t0 + _GRAZE_EDGE < peak.x < t1 - _GRAZE_EDGE:
+                return brentq(gap, ts[lo], peak.x, xtol=1e-14, rtol=4 * np.finfo(float).eps)
+    return None
+
+
+def _may_reach_zero(g: np.ndarray, a: int, b: int) -> bool:
+    """Whether a gap's maximum between samples may reach zero: g at three equally spaced
+    times (x = -1, 0, 1), the bracket x in [a, b]. Where the parabola through them peaks
+    inside it, its vertex lifted twice as far above the bracket's larger end (the cubic's
+    share of the lift is about 8 w h of it: 0.2 at 20 Hz and h = 2e-4 s); a maximum at a
+    sample is the sample's own, seen above zero or not."""
+    slope, curvature = 0.5 * (g[2] - g[0]), g[0] - 2.0 * g[1] + g[2]
+    if not curvature < 0.0:
+        return False
+    x = -slope / curvature
+    if not a < x < b:
+        return False
+    end = max(g[a + 1], g[b + 1])
+    vertex = g[1] + slope * x + 0.5 * curvature * x * x
+    return vertex + (vertex - end) >= 0.0
 
 
 def _switch(structure: _System, y: np.ndarray, ug: float, s: int) -> tuple[int, str | None]:

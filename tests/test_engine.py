@@ -675,18 +675,22 @@ def test_fm3_friction_at_each_slip_segments_end_is_the_stribeck_law_of_the_speed
     assert np.max(np.abs(h["friction"] - law)[sliding]) < 1e-15 * F_N
 
 
-# Three of `stickslip bench`'s cases (the 6 326th and 6 687th of bench_cases("FM2", 10000)
-# and the 197th of bench_cases("FM1", 10000), seed 0), each with a graze inside one of
-# El Centro's 0.02 s segments: a holding force that passes F_s for 0.2 ms, a slip whose speed
-# turns for a moment, a slip that halts and breaks away again within the segment
+# Four of `stickslip bench`'s cases (the 6 326th and 6 687th of bench_cases("FM2", 10000)
+# and the 197th and 3 922nd of bench_cases("FM1", 10000), seed 0), each with a graze inside
+# one of El Centro's 0.02 s segments: a holding force that passes F_s for 0.2 ms, a slip
+# whose speed turns for a moment, a slip that halts and breaks away again within the
+# segment, a holding force 4e-4 N above F_s for 76 us (at 7.0952 s: a slip of 0.11 ms,
+# which the reference solver's samples of its own solution, 2e-4 s apart, missed until it
+# searched their local maxima, analysis/reference.py's _graze)
 @pytest.mark.parametrize("model, mu_d, mu_s, scale, duration", [
     (FM2, 0.06090414690141574, 0.12209545592171239, 0.8718142490276035, 5.0),
     (FM2, 0.05155780068996978, 0.10828615000171332, 1.9862608409240097, 9.0),
-    (FM1, 0.020512710613144813, 0.020512710613144813, 1.5642363625963485, 16.0)])
+    (FM1, 0.020512710613144813, 0.020512710613144813, 1.5642363625963485, 16.0),
+    (FM1, 0.022216800113185046, 0.022216800113185046, 1.7637292710647077, 7.2)])
 def test_a_graze_inside_a_segment_is_an_event_where_the_reference_solver_has_one(
         elcentro, model, mu_d, mu_s, scale, duration):
-    # Every event against the reference solver's. Measured: within 7.3e-10, 1.6e-10 and
-    # 1.5e-10 s; 3e-9 s allowed. When the
+    # Every event against the reference solver's. Measured: within 7.3e-10, 1.6e-10,
+    # 1.5e-10 and 1.3e-9 s; 3e-9 s allowed. When the
     # interpolant's extremum decided (its time's true state checked, only where the rates at
     # the ends differ in sign, within 1e-3 of the signal), each graze was missed: the FM2
     # base peaked 2.1 and 1.04 times the reference's

@@ -13,7 +13,7 @@ import pytest
 from scipy.linalg import eigh
 from scipy.optimize import brentq
 
-from analysis.reference import reference_response
+from analysis.reference import _friction, _graze, _system, reference_response
 
 G = 9.81
 NO_STOREYS = (np.zeros((0, 0)),) * 3       # M_f, K_f, C_f of a rigid block (N = 0)
@@ -134,6 +134,51 @@ def test_rigid_block_sine_event_times():
     t2 = brentq(lambda t: (A / w) * (math.cos(w * t) - math.cos(w * t1)) + mu * G * (t - t1),
                 t1 + 0.1, 0.9, xtol=1e-15)
     np.testing.assert_allclose([t for t, _ in res.events[:2]], [t1, t2], rtol=0, atol=1e-5)
+
+
+# --- (2b) grazes between the dense output's samples -----------------------------------------
+# A phase that ends and comes back within 2e-4 s (the spacing at which the solver samples its
+# own dense output for grazes) is seen only where its gap's sampled maximum is searched.
+# Closed forms on a rigid block (flat, N = 0): a gap eps - c (t - t_c)^2 first reaches zero
+# at t_c - sqrt(eps / c), 32 us before its peak at t_c = 10.13 ms, itself 70 us past a
+# sample. Samples alone gave None in both. Measured 5.0e-16 s and 1.4e-17 s off; 2e-15 allowed.
+
+class DenseOutput:
+    """A stand-in for solve_ivp's dense output: y(t) = [u_b, v_b] of a rigid block."""
+
+    def __init__(self, v_b):
+        self.v_b = v_b
+
+    def __call__(self, t):
+        t = np.asarray(t, dtype=float)
+        return np.array([np.zeros_like(t), self.v_b(t)])
+
+
+def rigid_block_structure(m, mu):
+    return _system(*NO_STOREYS, m, _friction("FM1", mu, None, None, 1.0, m * G), 0.0)
+
+
+@pytest.mark.parametrize("eps, expected", [(1e-3, 0.01013 - math.sqrt(1e-3 / 1e6)), (-1e-3, None)])
+def test_a_holding_force_above_f_s_between_samples_is_a_breakaway(eps, expected):
+    # F_req = -m ug'' = F_s + eps - c (t - t_c)^2 in stick, c = 1e6 N/s^2: above F_s for
+    # 63 us (eps 1e-3 N), or never (eps -1e-3 N: no graze)
+    m, mu, c, t_c = 1000.0, 0.1, 1e6, 0.01013
+    F_s = mu * m * G
+    ground = lambda t: -(F_s + eps - c * (t - t_c) ** 2) / m  # noqa: E731
+    t = _graze(rigid_block_structure(m, mu), ground, DenseOutput(np.zeros_like), 0.0, 0.02, 0)
+    if expected is None:
+        assert t is None
+    else:
+        assert abs(t - expected) < 2e-15
+
+
+def test_a_slip_whose_speed_touches_zero_between_samples_halts():
+    # v_b = a (t - t_c)^2 - eps, sliding forwards (s = 1): below zero for 63 us
+    # (a = 10 m/s^3, eps = 1e-8 m/s)
+    a, eps, t_c = 10.0, 1e-8, 0.01013
+    sol = DenseOutput(lambda t: a * (t - t_c) ** 2 - eps)
+    t = _graze(rigid_block_structure(1000.0, 0.1), lambda t: 0.0, sol, 0.0, 0.02, 1)
+    assert abs(t - (t_c - math.sqrt(eps / a))) < 2e-15
 
 
 # --- (3) fixed-base SDOF under a step --------------------------------------------------------
