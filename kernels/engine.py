@@ -318,13 +318,16 @@ def next_segment(j: ti.i32, k: ti.i32, substeps: ti.i32):
     return j, k
 
 
-def graze_search(family: int) -> bool:
+@ti.func
+def graze_search(family: ti.template(), phase: ti.i32) -> bool:
     """Whether a segment's grazes are searched on the true signal (interior_approach, the
-    segment loop): not under a rising law, which keeps the interpolant's extremum checked at
-    the true state there, where the rates at the ends differ in sign and within GRAZE: with
-    the search its creeps, the base speed near zero for whole segments, found halts that
-    broke away at once (anomalies: 33 events in a segment, in four of the pendulum tests)."""
-    return family != RISING
+    segment loop): not in a rising law's slip, which keeps the interpolant's extremum checked
+    at the true state there, where the rates at the ends differ in sign and within GRAZE:
+    with the search its creeps, the base speed near zero for whole segments, found halts
+    that broke away at once (anomalies: 33 events in a segment in four of the pendulum tests,
+    in 769 of 1 000 cases on the paper's building at delta 0.3). Its stick is searched: the
+    old rule missed a 5 ms slip there (a case at delta 1: 177 transitions to 179)."""
+    return ti.static(family != RISING) or phase == STICK
 
 
 @ti.func
@@ -338,20 +341,20 @@ def approach(phase: ti.i32, q: ti.f64, d: ti.f64, F_hold: ti.f64):
 
 @ti.func
 def interior_approach(phase: ti.i32, sig0: ti.f64, dsig0: ti.f64, sig1: ti.f64, dsig1: ti.f64, d: ti.f64,
-                      F_hold: ti.f64, tau: ti.f64, search: ti.template()):
+                      F_hold: ti.f64, tau: ti.f64, search: bool):
     """(theta, d_in): where inside a segment (theta in (0, 1), -1: nowhere) the cubic Hermite
     interpolant of the phase signal has an extremum near the phase's end (GRAZE,
     GRAZE_VARIATION), and the sliding direction there. Of two extrema (a dip and a rise
     inside, the rates at the ends of one sign) the nearer: a slip under FM1 that slowed to a
     halt and would have sped up again inside one segment was missed."""
     band = GRAZE * (ti.abs(sig0) + ti.abs(sig1))
-    if ti.static(search):
+    if search:
         band += GRAZE_VARIATION * tau * (ti.abs(dsig0) + ti.abs(dsig1))
     g0, _ = approach(phase, sig0, d, F_hold)
     g1, _ = approach(phase, sig1, d, F_hold)
     theta, d_in = -1.0, d
     # the cheap test first (may_peak_inside's bound): most segments' interpolants stay clear
-    if ((ti.static(search) or dsig0 * dsig1 < 0.0)
+    if ((search or dsig0 * dsig1 < 0.0)
             and ti.max(g0, g1) + 0.15 * tau * (ti.abs(dsig0) + ti.abs(dsig1)) > -band):
         ta, tb = hermite_critical_points(sig0, dsig0, sig1, dsig1, tau)
         g_a, d_a = approach(phase, hermite_value(sig0, dsig0, sig1, dsig1, tau, ta), d, F_hold)
@@ -588,7 +591,7 @@ def simulate_kernel(
                         if event_g(ph, sig1, d1, F_hold) >= 0.0:
                             break
                         theta, _ = interior_approach(ph, sig0, dsig0, sig1, dsig1, d, F_hold, h,
-                                                     ti.static(graze_search(family)))
+                                                     graze_search(family, ph))
                         if theta > 0.0:
                             break
                         q1, dq1 = responses(n, top_row, x1, acc1, ub1, vb1)
@@ -718,8 +721,9 @@ def simulate_kernel(
                         # (not in a slip that starts here from rest: under FM3 its initial
                         # acceleration is zero and its sign only round-off)
                         if not event and (phase == STICK or vb != 0.0):
+                            searched = graze_search(family, phase)
                             theta, d_in = interior_approach(phase, sig0, dsig0, sig1, dsig1, d, F_hold, tau,
-                                                                ti.static(graze_search(family)))
+                                                            searched)
                             if theta > 0.0:
                                 # the true signal's extremum decides, found by secant steps on its
                                 # rate from the interpolant's (the first on the interpolant's
@@ -729,7 +733,7 @@ def simulate_kernel(
                                 t_in = theta * tau
                                 curv = hermite_curvature(sig0, dsig0, sig1, dsig1, tau, theta)
                                 t_prev, r_prev = -1.0, 0.0
-                                for _ in range(ti.static(GRAZE_STEPS if graze_search(family) else 1)):
+                                for _ in range(GRAZE_STEPS):
                                     fac_in = modal_factors(nm, lam_c, t_in)
                                     y_in, x_in, ub_in, vb_in = advance(n, nm, pend, V_c, beta_c, betag_c, floor,
                                                                        bi, m_t, phase, fac_in, y, x, ub, vb, F,
@@ -744,6 +748,8 @@ def simulate_kernel(
                                         event = True
                                         d = d_in
                                         hi, sig_hi, dsig_hi = t_in, sig_in, dsig_in
+                                        break
+                                    if not searched:
                                         break
                                     if t_prev >= 0.0:
                                         curv = (dsig_in - r_prev) / (t_in - t_prev)

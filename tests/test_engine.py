@@ -704,6 +704,27 @@ def test_a_graze_inside_a_segment_is_an_event_where_the_reference_solver_has_one
     assert np.max(np.abs(engine - [t for t, _ in ref.events])) < 3e-9
 
 
+def test_under_a_rising_law_a_graze_in_stick_is_a_breakaway_where_the_reference_solver_has_one(
+        elcentro):
+    # Constantinou's law (FM3, mu_s < mu_d, delta 1) on the paper's building, the 4 993rd of
+    # 5 000 cases drawn as mu_d ~ U(0.03, 0.10), mu_s / mu_d ~ U(0.4, 0.8), scale ~ U(0.5, 2)
+    # (seed 0): at 5.9885 s the holding force passes F_s inside a segment, the ends' rates of
+    # one sign, and the base slides for 5 ms. Every event against the reference solver's:
+    # measured within 6.4e-5 s (the rising law's halts are slow: its slope at rest damps the
+    # base's last approach to zero speed, time constant m_b v_s / (F_d - F_s) = 0.05 s);
+    # 2e-4 s allowed. When the rising law's stick kept the interpolant's rule (its extremum
+    # checked only where the rates differ in sign) that slip was missed: 26 events to 28
+    rec = load_record(str(elcentro), duration=6.1)
+    b = paper_4story()
+    mu_d, mu_s, scale = 0.05300484855584156, 0.032703421738114864, 0.943320809369583
+    res = simulate(b, rec.acc, rec.dt, FM3, mu_d=mu_d, mu_s=mu_s, scale=scale, history=[0])
+    ref = reference_response(b.M_f, b.K_f, b.C_f, b.base_mass, rec.acc * scale, rec.dt, "FM3",
+                             mu_d, mu_s=mu_s, v_s=0.0423)
+    engine = event_times(res.histories[0])
+    assert len(engine) == len(ref.events) > 20
+    assert np.max(np.abs(engine - [t for t, _ in ref.events])) < 2e-4
+
+
 # Two of `stickslip bench`'s FM3 cases (the 874th and 1 095th of bench_cases("FM3", 2000)
 # with seed 0), each with a slip that slows nearly to a halt just past a segment's end
 @pytest.mark.parametrize("mu_d, mu_s, scale", [

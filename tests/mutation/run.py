@@ -139,7 +139,7 @@ KERNEL_MUTANTS = (
      "                break\n", "FM3's halt decided on the collocation's first iterate whose speed turned"),
     ("kernels/engine.py", "GRAZE_VARIATION = 0.05", "GRAZE_VARIATION = 0.0",
      "a graze's band without the signal's variation over the segment"),
-    ("kernels/engine.py", "    if ((ti.static(search) or dsig0 * dsig1 < 0.0)",
+    ("kernels/engine.py", "    if ((search or dsig0 * dsig1 < 0.0)",
      "    if ((dsig0 * dsig1 < 0.0)",
      "a graze looked for only where the signal's rates at a segment's ends differ in sign (no dip and rise)"),
     ("kernels/engine.py", "GRAZE_STEPS = 8", "GRAZE_STEPS = 1",
