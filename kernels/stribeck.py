@@ -85,6 +85,11 @@ def speed_affine(nm: ti.template(), pend: ti.template(), rows, y0, p0: ti.f64, v
 # the rising law's collocation variable, the log speed w = ln(|v| / v_s), goes no lower than
 # where the law is F_s to 1e-17 of F_d - F_s and the speed 1e-17 of v_s (rising_floor)
 RISING_FLOOR = -40.0
+# past its root a point's Newton step is taken in the log speed only while its affine speed is
+# at least this fraction of the law's (speed_row): far below, the log's slope near the affine
+# speed's zero makes its steps vanish, and they read as converged (FM3 at delta 0.1 on the
+# paper's building, random friction: 71 of 1 000 runs gave up on a segment, now none)
+LOG_FORM_RATIO = 0.5
 
 
 @ti.func
@@ -168,17 +173,19 @@ def speed_row(A: ti.f64, V: ti.f64, w: ti.f64, vs: ti.f64, A_own: ti.f64, A_othe
     speed w, A_own and A_other dA/dw of its own and of the other point's log speed. Three
     forms of one root, each where Newton is safe:
     - ln(A / V), where the law is flat against the speed (|dA/dw| <= A) or the point lies
-      past its root (A <= V): a step of at most ln(A / V), and from past the root none
-      beyond it;
-    - A - V before the root where the law is steep: the log has its pole at A = 0 just
-      past the root when the creep is slow, and Newton in the log overshot into it (20 to
-      400 iterates at delta 0.05 to 0.01); in the speed itself a step is shorter than 1;
+      past its root, not far (LOG_FORM_RATIO V <= A <= V): a step of at most ln(A / V), and
+      from past the root none beyond it; from far past it (a creep's end point an iterate
+      took near A = 0) the log's steps, ln(A / V) A / |dA/dw|, vanish while A stays near 0;
+    - A - V before the root where the law is steep, and far past it: the log has its pole
+      at A = 0 just past the root when the creep is slow, and Newton in the log overshot
+      into it (20 to 400 iterates at delta 0.05 to 0.01); in the speed itself a step is
+      shorter than 1;
     - A, where the speed is wrong-signed (friction too high): to where it turns; in A - V
       a point high on the law crept down by 1 an iterate (150 iterates at delta 0.02)."""
     J_own, J_other, R = A_own - V, A_other, A - V
     if A <= 0.0:
         J_own, J_other, R = ti.min(A_own, -1e-300), A_other, A
-    elif A <= V or -A_own <= A:
+    elif (A <= V and A >= LOG_FORM_RATIO * V) or -A_own <= A:
         J_own, J_other, R = A_own / A - 1.0, A_other / A, ti.log(A / vs) - w
     return J_own, J_other, R
 

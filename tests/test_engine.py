@@ -725,6 +725,25 @@ def test_under_a_rising_law_a_graze_in_stick_is_a_breakaway_where_the_reference_
     assert np.max(np.abs(engine - [t for t, _ in ref.events])) < 2e-4
 
 
+def test_a_creep_after_a_slow_breakaway_under_a_rising_law_runs_without_anomalies(elcentro):
+    # The 40th of 1 000 cases drawn as in the rising-law graze test above (seed 0), at delta
+    # 0.3: at 2.0384 s the base leaves the hold, the holding force just above F_hold, and
+    # creeps at 3e-11 m/s. Measured: the base peak over El Centro's first 3 s 1.3e-7 off the
+    # reference solver's; 5e-7 allowed. When the collocation's Newton took its step in the
+    # log speed however far the affine speed had fallen below the law's (kernels/stribeck.py,
+    # speed_row, LOG_FORM_RATIO), it stalled next to the affine speed's zero and stopped as
+    # converged (its steps below 1e-9): the ramp halted the creep, the halt sent it on, 32
+    # times, and the engine gave up on the segment: one anomaly, the peak 2.4e-2 off
+    rec = load_record(str(elcentro), duration=3.0)
+    b = paper_4story()
+    mu_d, mu_s, scale = 0.05504566376963492, 0.03173098546599562, 0.9621146818939423
+    res = simulate(b, rec.acc, rec.dt, FM3, mu_d=mu_d, mu_s=mu_s, scale=scale, delta=0.3)
+    ref = reference_response(b.M_f, b.K_f, b.C_f, b.base_mass, rec.acc * scale, rec.dt, "FM3",
+                             mu_d, mu_s=mu_s, v_s=0.0423, delta=0.3)
+    assert res.peaks["anomalies"][0] == 0
+    assert abs(res.peaks["base_disp_max"][0] / ref.base_disp_max - 1.0) < 5e-7
+
+
 # Two of `stickslip bench`'s FM3 cases (the 874th and 1 095th of bench_cases("FM3", 2000)
 # with seed 0), each with a slip that slows nearly to a halt just past a segment's end
 @pytest.mark.parametrize("mu_d, mu_s, scale", [

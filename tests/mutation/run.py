@@ -116,7 +116,11 @@ KERNEL_TESTS = ("tests/test_physics_references.py::"
                 "test_fm3_friction_at_each_slip_segments_end_is_the_stribeck_law_of_the_speed_there",
                 "tests/test_engine.py::test_fm3_halts_where_the_reference_solver_halts",
                 "tests/test_engine.py::"
-                "test_a_graze_inside_a_segment_is_an_event_where_the_reference_solver_has_one")
+                "test_a_graze_inside_a_segment_is_an_event_where_the_reference_solver_has_one",
+                "tests/test_engine.py::"
+                "test_under_a_rising_law_a_graze_in_stick_is_a_breakaway_where_the_reference_solver_has_one",
+                "tests/test_engine.py::"
+                "test_a_creep_after_a_slow_breakaway_under_a_rising_law_runs_without_anomalies")
 
 # (file, the line as it is, the line as mutated, the bug it stands for)
 KERNEL_MUTANTS = (
@@ -144,6 +148,11 @@ KERNEL_MUTANTS = (
      "a graze looked for only where the signal's rates at a segment's ends differ in sign (no dip and rise)"),
     ("kernels/engine.py", "GRAZE_STEPS = 8", "GRAZE_STEPS = 1",
      "a graze decided by the true state at the interpolant's extremum, without the search"),
+    ("kernels/stribeck.py", "LOG_FORM_RATIO = 0.5", "LOG_FORM_RATIO = 0.0",
+     "the rising law's Newton step in the log speed however far the affine speed is below the law's"),
+    ("kernels/engine.py", "    return ti.static(family != RISING) or phase == STICK",
+     "    return ti.static(family != RISING)",
+     "a rising law's stick grazes decided by the interpolant's extremum alone"),
     ("kernels/phases.py", "        g = d * q - F_s", "        g = d * q - 0.5 * F_s",
      "breakaway at half the breakaway force"),
     ("kernels/phases.py", "        x1[n + i] = x[n + i] + eps * acc[i] + h2 * jk[i]",
