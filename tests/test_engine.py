@@ -675,6 +675,19 @@ def test_fm3_friction_at_each_slip_segments_end_is_the_stribeck_law_of_the_speed
     assert np.max(np.abs(h["friction"] - law)[sliding]) < 1e-15 * F_N
 
 
+def events_against_reference(elcentro, duration, model, mu_d, mu_s, scale, delta=1.0):
+    """Event times of one run of the paper's building over El Centro's first `duration` s:
+    the engine's and the reference solver's."""
+    rec = load_record(str(elcentro), duration=duration)
+    b = paper_4story()
+    res = simulate(b, rec.acc, rec.dt, model, mu_d=mu_d, mu_s=mu_s, scale=scale, delta=delta,
+                   history=[0])
+    ref = reference_response(b.M_f, b.K_f, b.C_f, b.base_mass, rec.acc * scale, rec.dt,
+                             {FM1: "FM1", FM2: "FM2", FM3: "FM3"}[model], mu_d, mu_s=mu_s,
+                             v_s=0.0423, delta=delta)
+    return event_times(res.histories[0]), np.array([t for t, _ in ref.events])
+
+
 # Four of `stickslip bench`'s cases (the 6 326th and 6 687th of bench_cases("FM2", 10000)
 # and the 197th and 3 922nd of bench_cases("FM1", 10000), seed 0), each with a graze inside
 # one of El Centro's 0.02 s segments: a holding force that passes F_s for 0.2 ms, a slip
@@ -694,14 +707,9 @@ def test_a_graze_inside_a_segment_is_an_event_where_the_reference_solver_has_one
     # interpolant's extremum decided (its time's true state checked, only where the rates at
     # the ends differ in sign, within 1e-3 of the signal), each graze was missed: the FM2
     # base peaked 2.1 and 1.04 times the reference's
-    rec = load_record(str(elcentro), duration=duration)
-    b = paper_4story()
-    res = simulate(b, rec.acc, rec.dt, model, mu_d=mu_d, mu_s=mu_s, scale=scale, history=[0])
-    ref = reference_response(b.M_f, b.K_f, b.C_f, b.base_mass, rec.acc * scale, rec.dt,
-                             {FM1: "FM1", FM2: "FM2"}[model], mu_d, mu_s=mu_s)
-    engine = event_times(res.histories[0])
-    assert len(engine) == len(ref.events) > 10
-    assert np.max(np.abs(engine - [t for t, _ in ref.events])) < 3e-9
+    engine, reference = events_against_reference(elcentro, duration, model, mu_d, mu_s, scale)
+    assert len(engine) == len(reference) > 10
+    assert np.max(np.abs(engine - reference)) < 3e-9
 
 
 def test_under_a_rising_law_a_graze_in_stick_is_a_breakaway_where_the_reference_solver_has_one(
@@ -714,15 +722,10 @@ def test_under_a_rising_law_a_graze_in_stick_is_a_breakaway_where_the_reference_
     # base's last approach to zero speed, time constant m_b v_s / (F_d - F_s) = 0.05 s);
     # 2e-4 s allowed. When the rising law's stick kept the interpolant's rule (its extremum
     # checked only where the rates differ in sign) that slip was missed: 26 events to 28
-    rec = load_record(str(elcentro), duration=6.1)
-    b = paper_4story()
-    mu_d, mu_s, scale = 0.05300484855584156, 0.032703421738114864, 0.943320809369583
-    res = simulate(b, rec.acc, rec.dt, FM3, mu_d=mu_d, mu_s=mu_s, scale=scale, history=[0])
-    ref = reference_response(b.M_f, b.K_f, b.C_f, b.base_mass, rec.acc * scale, rec.dt, "FM3",
-                             mu_d, mu_s=mu_s, v_s=0.0423)
-    engine = event_times(res.histories[0])
-    assert len(engine) == len(ref.events) > 20
-    assert np.max(np.abs(engine - [t for t, _ in ref.events])) < 2e-4
+    engine, reference = events_against_reference(
+        elcentro, 6.1, FM3, 0.05300484855584156, 0.032703421738114864, 0.943320809369583)
+    assert len(engine) == len(reference) > 20
+    assert np.max(np.abs(engine - reference)) < 2e-4
 
 
 def test_a_creep_after_a_slow_breakaway_under_a_rising_law_runs_without_anomalies(elcentro):
@@ -755,14 +758,9 @@ def test_fm3_halts_where_the_reference_solver_halts(elcentro, mu_d, mu_s, scale)
     # sensitive), the others within 1.3e-6 s; 2.5e-5 s allowed. When the halt was decided
     # on the collocation's first Newton iterate whose speed had turned (the guess's slope
     # overshot F_s), the slip was halted at the segment's end, 2.1e-4 s and 5.1e-4 s early.
-    rec = load_record(str(elcentro), duration=5.0)
-    b = paper_4story()
-    res = simulate(b, rec.acc, rec.dt, FM3, mu_d=mu_d, mu_s=mu_s, scale=scale, history=[0])
-    ref = reference_response(b.M_f, b.K_f, b.C_f, b.base_mass, rec.acc * scale, rec.dt, "FM3",
-                             mu_d, mu_s=mu_s, v_s=0.0423)
-    engine = event_times(res.histories[0])
-    assert len(engine) == len(ref.events) > 10
-    assert np.max(np.abs(engine - [t for t, _ in ref.events])) < 2.5e-5
+    engine, reference = events_against_reference(elcentro, 5.0, FM3, mu_d, mu_s, scale)
+    assert len(engine) == len(reference) > 10
+    assert np.max(np.abs(engine - reference)) < 2.5e-5
 
 
 def test_fm3_without_stiction_is_coulomb_friction(elcentro30):
