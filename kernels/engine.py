@@ -37,7 +37,7 @@ from .modal import SLIP, STICK
 from .phases import (advance, event_g, floor_moment, floor_momentum, holding_force, input_rate, jerk,
                      largest_rate, locate_event, phase_signal, phase_signal_curvature, rates)
 from .propagate import (accurate_factors, hermite_critical_points, hermite_curvature, hermite_extremum,
-                        hermite_value, load_phase, modal, modal_factors)
+                        hermite_reach, hermite_value, load_phase, modal, modal_factors)
 from .stribeck import collocation_rows, speed_rows, stribeck_ramp
 
 OUTPUTS = ("base_disp_max", "top_disp_max", "top_acc_max", "drift_max", "base_disp_residual",
@@ -153,7 +153,7 @@ def may_peak_inside(peak: ti.f64, q0: ti.f64, dq0: ti.f64, q1: ti.f64, dq1: ti.f
     the peak, nor can one whose extremum could raise it by less than the search's own
     PEAK_RTOL (creeps and holds under a rising law: without this rule 5 of 100 runs at delta
     0.05 to 0.1 filled their CANDIDATES rows with such segments)."""
-    bound = ti.max(ti.abs(q0), ti.abs(q1)) + 0.15 * tau * (ti.abs(dq0) + ti.abs(dq1))
+    bound = ti.max(ti.abs(q0), ti.abs(q1)) + hermite_reach(dq0, dq1, tau)
     return dq0 * dq1 < 0.0 and bound > (1.0 + PEAK_RTOL) * peak
 
 
@@ -355,7 +355,7 @@ def interior_approach(phase: ti.i32, sig0: ti.f64, dsig0: ti.f64, sig1: ti.f64, 
     theta, d_in = -1.0, d
     # the cheap test first (may_peak_inside's bound): most segments' interpolants stay clear
     if ((search or dsig0 * dsig1 < 0.0)
-            and ti.max(g0, g1) + 0.15 * tau * (ti.abs(dsig0) + ti.abs(dsig1)) > -band):
+            and ti.max(g0, g1) + hermite_reach(dsig0, dsig1, tau) > -band):
         ta, tb = hermite_critical_points(sig0, dsig0, sig1, dsig1, tau)
         g_a, d_a = approach(phase, hermite_value(sig0, dsig0, sig1, dsig1, tau, ta), d, F_hold)
         g_b, d_b = approach(phase, hermite_value(sig0, dsig0, sig1, dsig1, tau, tb), d, F_hold)

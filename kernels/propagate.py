@@ -228,6 +228,14 @@ def hermite_coefficients(q0: ti.f64, dq0: ti.f64, q1: ti.f64, dq1: ti.f64, tau: 
 
 
 @ti.func
+def hermite_reach(dq0: ti.f64, dq1: ti.f64, tau: ti.f64) -> ti.f64:
+    """The cheap bound on how far the cubic Hermite interpolant of q over a segment of length
+    tau rises above its larger end value: between ends of opposite rates an extremum inside
+    stays within (4/27) tau (|dq0| + |dq1|) of it (0.15 rounds 4/27 up)."""
+    return 0.15 * tau * (ti.abs(dq0) + ti.abs(dq1))
+
+
+@ti.func
 def hermite_curvature(q0: ti.f64, dq0: ti.f64, q1: ti.f64, dq1: ti.f64, tau: ti.f64,
                       theta: ti.f64) -> ti.f64:
     """q'' at theta of the cubic Hermite interpolant of q over a segment of length tau."""
