@@ -70,9 +70,18 @@ SLIP_LEVELS = {COULOMB: 0, DECAYING: round(-math.log2(MIN_FRACTION)),
 REST_SPEED = 1e-9  # FM3: speeds below this fraction of v_s count as rest in `stiffness`
 CREEP_ROUNDOFF = 1e-13  # a rising law's slip: base speeds below this relative size are round-off
 CREEP_DRIFT = 1e-8  # a creep this slow moves the base 1e-8 of (F_s / m_t) h_s^2 a segment (holding_limit)
-# an extremum of the cubic Hermite interpolant over a segment of 0.02 s is within 1.3e-3 of
-# the true one (the old engine's peaks at that segment measured against the reference solver)
+# an extremum of the cubic Hermite interpolant over a segment of PEAK_SEGMENT = 0.02 s is
+# within 1.5e-3 of the true one, and the error goes as the segment's length to the fourth
+# power (the interpolant's remainder, tau^4 q'''' / 384): 1.0e-4 at 0.01 s, 6.4e-6 at 0.005 s
+# (the rows the engine keeps on 500 of the bench's FM1 cases at 1, 2 and 4 segments a step,
+# each searched alone). So a segment's margin is PEAK_MARGIN (tau / PEAK_SEGMENT)^4, about
+# three times those errors, and no less than PEAK_MARGIN_FLOOR: the shortest pieces (after
+# events) were up to 8.5e-10 off. With 5e-3 at every length, FM3's slip segments (0.01 s
+# and shorter) kept rows until CANDIDATES were full: 4 of 1 000 random rising-law runs at
+# delta 0.05 on the paper's building (README, Engine)
 PEAK_MARGIN = 5e-3
+PEAK_SEGMENT = 0.02
+PEAK_MARGIN_FLOOR = 5e-7
 PEAK_NEWTON_STEPS = 3  # at most, on a peak inside a segment
 PEAK_RTOL = 1e-10  # a peak inside a segment: relative error left by its search
 # the segments whose interpolant may raise a peak are kept, their start state in a row each,
@@ -158,10 +167,19 @@ def may_peak_inside(peak: ti.f64, q0: ti.f64, dq0: ti.f64, q1: ti.f64, dq1: ti.f
 
 
 @ti.func
-def cannot_raise(value: ti.f64, peak: ti.f64) -> bool:
-    """Whether an interpolant's extremum `value` is PEAK_MARGIN below a peak: the true
-    extremum, within 1.3e-3 of it, cannot raise that peak."""
-    return ti.abs(value) < (1.0 - PEAK_MARGIN) * peak
+def peak_margin(tau: ti.f64) -> ti.f64:
+    """How far below the true extremum of a response over a segment of length tau its
+    interpolant's may lie, relative to the peak: PEAK_MARGIN (tau / PEAK_SEGMENT)^4, no less
+    than PEAK_MARGIN_FLOOR (at most 0.5: an interpolant that far off says nothing)."""
+    r2 = (tau * (1.0 / PEAK_SEGMENT)) ** 2
+    return ti.min(ti.max(PEAK_MARGIN * r2 * r2, PEAK_MARGIN_FLOOR), 0.5)
+
+
+@ti.func
+def cannot_raise(value: ti.f64, peak: ti.f64, tau: ti.f64) -> bool:
+    """Whether the extremum `value` of an interpolant over a segment of length tau is its
+    margin below a peak (peak_margin): the true extremum, closer than that, cannot raise it."""
+    return ti.abs(value) < (1.0 - peak_margin(tau)) * peak
 
 
 @ti.func
@@ -169,12 +187,12 @@ def interior_peak(peak: ti.f64, q0: ti.f64, dq0: ti.f64, q1: ti.f64, dq1: ti.f64
     """theta in (0, 1): where the cubic Hermite interpolant of q and its rate at the ends has
     an interior extremum that may raise the running max (-1: none; the exact response is then
     searched near it), and the interpolant's value there. Not where may_peak_inside says no,
-    nor where the interpolant's extremum is PEAK_MARGIN below the peak (the interpolant is
-    closer than that)."""
+    nor where the interpolant's extremum is its margin below the peak (cannot_raise: the
+    interpolant is closer than that)."""
     theta, value = -1.0, 0.0
     if may_peak_inside(peak, q0, dq0, q1, dq1, tau):
         theta, value = hermite_extremum(q0, dq0, q1, dq1, tau)
-        if cannot_raise(value, peak):
+        if cannot_raise(value, peak, tau):
             theta = -1.0
     return theta, value
 
@@ -197,12 +215,12 @@ def keep_candidate(n: ti.template(), nm: ti.template(), cand: ti.template(), i: 
 
 @ti.func
 def drop_candidates(cand: ti.template(), i: ti.i32, peak: ti.template(), count: ti.i32) -> ti.i32:
-    """Simulation i's rows left once those whose interpolant's extremum has fallen PEAK_MARGIN
+    """Simulation i's rows left once those whose interpolant's extremum has fallen its margin
     below its response's running peak are dropped (they cannot raise it)."""
     kept = 0
     for e in range(count):
         c = ti.cast(cand[i, e, 0], ti.i32)
-        if not cannot_raise(cand[i, e, 1], peak[c]):
+        if not cannot_raise(cand[i, e, 1], peak[c], cand[i, e, 3]):
             for f in range(cand.shape[2]):
                 cand[i, kept, f] = cand[i, e, f]
             kept += 1
@@ -908,7 +926,7 @@ def refine_kernel(
         for e in range(cand_len[i]):
             c = ti.cast(cand[i, e, 0], ti.i32)
             col = ti.min(c, 3)
-            if cannot_raise(cand[i, e, 1], out[i, col]):  # against the run's final peak
+            if cannot_raise(cand[i, e, 1], out[i, col], cand[i, e, 3]):  # against the run's final peak
                 continue
             t_x, tau = cand[i, e, 2], cand[i, e, 3]
             phase = ti.cast(cand[i, e, 4], ti.i32)

@@ -5,13 +5,14 @@ import math
 
 import numpy as np
 import pytest
+import taichi as ti
 
 from analysis.buildings import Building, G, paper_4story, paper_sdof, rigid_block
 from analysis.motions.records import load_record
 from analysis.reference import reference_response
 import kernels.batch
 from kernels.batch import Batch, PackedRecords, run_batch
-from kernels.engine import simulate_kernel
+from kernels.engine import peak_margin, simulate_kernel
 from kernels.friction import FIXED, FM1, FM2, FM3
 from kernels.modal import phase_systems
 
@@ -341,6 +342,77 @@ def test_a_full_list_of_segments_to_search_is_an_anomaly_never_a_lower_peak(elce
     for i in np.nonzero(short.peaks["anomalies"] == 0)[0]:
         for name in PEAKS:
             assert short.peaks[name][i] == full.peaks[name][i], (models[i], name)
+
+
+@ti.kernel
+def margins_kernel(tau: ti.types.ndarray(), margin: ti.types.ndarray()):
+    """The engine's peak_margin of each segment length."""
+    for i in range(tau.shape[0]):
+        margin[i] = peak_margin(tau[i])
+
+
+def kept_rows(monkeypatch, *args, **kw):
+    """The rows simulate_kernel kept for refine_kernel in a run of `simulate`, each with the
+    true extremum of its segment: refine_kernel run on the row alone, against a peak of 0."""
+    seen = {}
+    refine = kernels.batch.refine_kernel
+
+    def spy(*a):
+        seen["args"] = [x.copy() if isinstance(x, np.ndarray) else x for x in a]
+        return refine(*a)
+
+    monkeypatch.setattr(kernels.batch, "refine_kernel", spy)
+    simulate(*args, **kw)
+    a = seen["args"]
+    cand, count, out = a[15], a[16], a[17]
+    rows = np.concatenate([cand[i, :count[i]] for i in range(len(count))])
+    sim = np.repeat(np.arange(len(count)), count)
+    alone = np.zeros((len(rows),) + cand.shape[1:])
+    alone[:, 0] = rows
+    true = np.zeros((len(rows), out.shape[1]))
+    refine(*a[:13], a[13][sim].copy(), a[14][sim].copy(), alone,
+           np.ones(len(rows), dtype=np.int32), true)
+    return rows, true[np.arange(len(rows)), np.minimum(rows[:, 0].astype(int), 3)]
+
+
+def test_the_peak_margin_covers_the_interpolants_error_at_every_segment_length(elcentro30,
+                                                                               monkeypatch):
+    # A kept segment's interpolant extremum against its true one (kernels/engine.py,
+    # PEAK_MARGIN): the error goes as the segment's length to the fourth power. Measured on
+    # these 40 FM1 runs at 1, 2 and 4 segments a step (700-790 whole segments each): at most
+    # 1.5e-3, 1.0e-4 and 6.2e-6 of the peak at 0.02, 0.01 and 0.005 s, 0.30 to 0.32 of the
+    # margin; half of it allowed. With the margin as the length's fifth power this fails
+    rec = elcentro30
+    rng = np.random.default_rng(1)
+    mu_d, scale = rng.uniform(0.02, 0.10, 40), rng.uniform(0.5, 2.0, 40)
+    for substeps in (1, 2, 4):
+        rows, true = kept_rows(monkeypatch, paper_4story(), rec.acc, rec.dt, FM1, mu_d=mu_d,
+                               scale=scale, substeps=substeps)
+        tau = rows[:, 3]
+        margin = np.zeros(len(tau))
+        margins_kernel(tau.copy(), margin)
+        error = np.abs(np.abs(rows[:, 1]) - true) / true
+        full = np.isclose(tau, rec.dt / substeps)
+        assert full.sum() > 600  # the whole segments: most rows
+        assert np.all(error < 0.5 * margin), (substeps, np.max(error / margin))
+
+
+def test_short_slip_segments_keep_no_rows_that_cannot_raise_a_peak(elcentro, monkeypatch):
+    # The 977th of 1 000 cases drawn as in the rising-law graze test above (seed 0), at delta
+    # 0.05, over El Centro's first 2 s: its slip segments (0.01 s and halved) kept a row
+    # wherever the interpolant's extremum came within 0.5 % of the running peak, though it is
+    # within 1e-4 there (the margin of 0.02 s at every length): 27 segments found the rows
+    # full, 27 anomalies (the run's results "suspect"), in 4 of those 1 000 runs at 0.05.
+    # With the margin by length none, and the peaks of 256 rows bit for bit
+    rec = load_record(str(elcentro), duration=2.0)
+    case = dict(mu_d=0.09546883429107521, mu_s=0.03990044646607455, scale=0.7260287977178168,
+                delta=0.05)
+    res = simulate(paper_4story(), rec.acc, rec.dt, FM3, **case)
+    monkeypatch.setattr(kernels.batch, "CANDIDATES", 256)
+    roomy = simulate(paper_4story(), rec.acc, rec.dt, FM3, **case)
+    assert res.peaks["anomalies"][0] == roomy.peaks["anomalies"][0] == 0
+    for name in PEAKS:
+        assert res.peaks[name][0] == roomy.peaks[name][0], name
 
 
 def test_buildings_are_data_one_kernel_per_storey_count():

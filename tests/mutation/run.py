@@ -120,7 +120,10 @@ KERNEL_TESTS = ("tests/test_physics_references.py::"
                 "tests/test_engine.py::"
                 "test_under_a_rising_law_a_graze_in_stick_is_a_breakaway_where_the_reference_solver_has_one",
                 "tests/test_engine.py::"
-                "test_a_creep_after_a_slow_breakaway_under_a_rising_law_runs_without_anomalies")
+                "test_a_creep_after_a_slow_breakaway_under_a_rising_law_runs_without_anomalies",
+                "tests/test_engine.py::"
+                "test_the_peak_margin_covers_the_interpolants_error_at_every_segment_length",
+                "tests/test_engine.py::test_short_slip_segments_keep_no_rows_that_cannot_raise_a_peak")
 
 # (file, the line as it is, the line as mutated, the bug it stands for)
 KERNEL_MUTANTS = (
@@ -164,9 +167,15 @@ KERNEL_MUTANTS = (
      "the plain segments' loop ignoring a peak inside its segments"),
     ("kernels/engine.py", "                            tick = -1\n", "                            tick = tick\n",
      "an FM3 slip that starts after an event inside a segment taken as on the slip grid"),
-    ("kernels/engine.py", "            if cannot_raise(cand[i, e, 1], out[i, col]):",
-     "            if not cannot_raise(cand[i, e, 1], out[i, col]):",
+    ("kernels/engine.py", "            if cannot_raise(cand[i, e, 1], out[i, col], cand[i, e, 3]):",
+     "            if not cannot_raise(cand[i, e, 1], out[i, col], cand[i, e, 3]):",
      "the peak search skipping the rows that may raise a peak"),
+    ("kernels/engine.py", "    return ti.min(ti.max(PEAK_MARGIN * r2 * r2, PEAK_MARGIN_FLOOR), 0.5)",
+     "    return ti.min(ti.max(PEAK_MARGIN * r2 * r2 * ti.sqrt(r2), PEAK_MARGIN_FLOOR), 0.5)",
+     "a kept segment's peak margin shrinking as its length's fifth power, below the interpolant's error"),
+    ("kernels/engine.py", "    return ti.min(ti.max(PEAK_MARGIN * r2 * r2, PEAK_MARGIN_FLOOR), 0.5)",
+     "    return PEAK_MARGIN",
+     "the peak margin of a 0.02 s segment at every length (short segments fill the rows)"),
     ("kernels/engine.py", "sig0, dsig0 = sig1, dsig1 + m_b * (sa_sig - sa)", "sig0, dsig0 = sig1, dsig1",
      "a plain segment's start taking the last one's holding-force rate without the ground's new slope"),
     ("kernels/engine.py", "            F0, dF0 = stribeck_force(d, v_start, F_d, F_s, vs, dl)",
