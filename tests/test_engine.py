@@ -363,7 +363,7 @@ def kept_rows(monkeypatch, *args, **kw):
 
     monkeypatch.setattr(kernels.batch, "refine_kernel", spy)
     simulate(*args, **kw)
-    a = seen["args"]
+    a = seen["args"]  # refine_kernel's: ..., building 13, model 14, cand 15, cand_len 16, out 17
     cand, count, out = a[15], a[16], a[17]
     rows = np.concatenate([cand[i, :count[i]] for i in range(len(count))])
     sim = np.repeat(np.arange(len(count)), count)
