@@ -75,8 +75,10 @@ CREEP_DRIFT = 1e-8  # a creep this slow moves the base 1e-8 of (F_s / m_t) h_s^2
 # power (the interpolant's remainder, tau^4 q'''' / 384): 1.0e-4 at 0.01 s, 6.4e-6 at 0.005 s
 # (the rows the engine keeps on 500 of the bench's FM1 cases at 1, 2 and 4 segments a step,
 # each searched alone). So a segment's margin is PEAK_MARGIN (tau / PEAK_SEGMENT)^4, about
-# three times those errors, and no less than PEAK_MARGIN_FLOOR: the shortest pieces (after
-# events) were up to 8.5e-10 off. With 5e-3 at every length, FM3's slip segments (0.01 s
+# three times those errors, and no less than PEAK_MARGIN_FLOOR: on the shortest pieces (a few
+# microseconds, after events) the interpolant's extremum is off by its round-off, 1.2e-16,
+# more than the fourth power gives there (2e-17 at 5e-6 s); pieces under 2 ms were within
+# 8.5e-10, inside the fourth power's margin. With 5e-3 at every length, FM3's slip segments (0.01 s
 # and shorter) kept rows until CANDIDATES were full: 4 of 1 000 random rising-law runs at
 # delta 0.05 on the paper's building (README, Engine)
 PEAK_MARGIN = 5e-3
