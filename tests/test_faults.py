@@ -60,6 +60,16 @@ def refused(argv, capsys, *fragments, code=2) -> str:
     return err
 
 
+def interrupted_study(argv, capsys) -> str:
+    """A study stopped by Ctrl-C (exit code 130) after its kernels' warm-up began: stderr is
+    the progress line that said so, then one line of what is on disk, which is returned."""
+    assert cli(argv) == 130
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 2 and err[0].startswith("preparing the engine's kernels"), err
+    assert "Traceback" not in err[1]
+    return err[1]
+
+
 @pytest.fixture
 def tiny(tmp_path, elcentro):
     path = tmp_path / "tiny.toml"
@@ -137,7 +147,9 @@ def test_a_failed_start_leaves_no_claimed_folder(tmp_path, tiny, capsys, monkeyp
     def interrupted(*args):
         raise KeyboardInterrupt
     monkeypatch.setattr(study_run, "launch", interrupted)
-    refused(["study", tiny, "--out", tmp_path / "out"], capsys, "nothing is on disk", code=130)
+    # Ctrl-C while the kernels are prepared, before the first launch
+    assert "nothing is on disk" in interrupted_study(["study", tiny, "--out", tmp_path / "out"],
+                                                     capsys)
     assert not (tmp_path / "out").exists()
 
 
@@ -219,14 +231,16 @@ def test_ctrl_c_in_a_study_keeps_the_launches_that_finished(tmp_path, tiny, caps
     simulate, calls = study_run.launch, []
 
     def third_interrupted(*args):
+        if args[1] is study_run.STILL:  # the kernels' warm-up
+            return simulate(*args)
         calls.append(len(args[2]))
         if len(calls) == 3:
             raise KeyboardInterrupt
         return simulate(*args)
     monkeypatch.setattr(study_run, "launch", third_interrupted)
     out = tmp_path / "out"
-    refused(["study", tiny, "--out", out], capsys, f"interrupted: 6 of {SIMS} simulations are "
-            "on disk", "--resume", code=130)
+    said = interrupted_study(["study", tiny, "--out", out], capsys)
+    assert f"interrupted: 6 of {SIMS} simulations are on disk" in said and "--resume" in said
     assert calls == [2, 4, 6]
     assert [p.name for p in (out / "chunks").iterdir()] == ["rows-00000000-00000006.parquet"]
     monkeypatch.setattr(study_run, "launch", simulate)

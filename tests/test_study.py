@@ -1,4 +1,5 @@
 """`stickslip study`: the study file, the paired plan, chunked and resumed runs, the report."""
+import json
 import re
 import shutil
 import subprocess
@@ -89,6 +90,57 @@ def test_fixed_parameters_reproduce_stickslip_run(tmp_path, elcentro):
     for column in PEAK_COLUMNS:
         np.testing.assert_array_equal(results[column].to_numpy(), direct[column].to_numpy(),
                                       err_msg=column)
+
+
+MIXED_FAMILIES = """
+name = "every friction family"
+[building]
+preset = "paper-4story"
+[records]
+files = ["{record}"]
+duration = 2.0
+[intensity]
+measure = "scale"
+levels = [1.0]
+[friction]
+models = ["FM1", "FM3"]
+samples = 6
+seed = 3
+mu_d = 0.05
+mu_ratio = {{dist = "uniform", low = 0.5, high = 1.5}}
+v_s = 0.0423
+delta = 1.0
+"""
+
+
+def test_the_kernels_are_ready_before_the_first_launch_and_apart_from_its_time(tmp_path, elcentro,
+                                                                             monkeypatch):
+    """A kernel's first launch in a process compiles it or loads it from Taichi's cache
+    (seconds: README, Engine), which the launches' time, and the rate `study` prints from it,
+    used to include. Every kernel the launches run (storey count, isolator, friction family:
+    here FM1's Coulomb kernel and FM3's decaying and rising laws, mu_s / mu_d drawn around 1)
+    is launched first on the warm-up's still record, and the time of that is kept apart."""
+    import kernels.batch
+    from analysis.study import run as study_run
+    calls, launch = [], kernels.batch._launch
+
+    def spied(systems, records, *args):
+        calls.append((records is study_run.STILL, (systems.n_dof, systems.isolator, args[2])))
+        return launch(systems, records, *args)
+    monkeypatch.setattr(kernels.batch, "_launch", spied)
+    seen = []
+    run = run_study(load_study(_write(tmp_path, MIXED_FAMILIES, record=elcentro)), tmp_path / "out",
+                    chunk_size=4, progress=seen.append)
+    warm = [kernel for still, kernel in calls if still]
+    launched = [kernel for still, kernel in calls if not still]
+    assert calls[:len(warm)] == [(True, kernel) for kernel in warm]  # all before the first chunk
+    families = {kernel[2] for kernel in launched}
+    assert families == {kernels.batch.COULOMB, kernels.batch.DECAYING, kernels.batch.RISING}
+    assert set(launched) == set(warm)
+    assert [p.preparing for p in seen] == [True] + [False] * (len(seen) - 1)
+    assert run.kernel_seconds > 0
+    manifest = json.loads((tmp_path / "out" / "study.json").read_text())
+    assert manifest["kernel_seconds"] == round(run.kernel_seconds, 3)
 
 
 def test_plan_is_paired_and_drawn_up_front(random_study):

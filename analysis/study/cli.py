@@ -192,9 +192,13 @@ def _rates(run: StudyRun) -> str:
     whole = run.computed / run.seconds
     engine = run.computed / run.engine_seconds
     resumed = f" ({run.resumed} were on disk)" if run.resumed else ""
+    kernels = run.kernel_seconds or 0.0
+    ready = (f"; the engine's kernels took {kernels:.1f} s to compile or load first"
+             if run.kernel_seconds is not None else "")
+    rest = 1 - (run.engine_seconds + kernels) / run.seconds
     return (f"{run.computed} simulations in {run.seconds:.1f} s{resumed}: {whole:,.0f} sims/s "
             f"for the whole study, {engine:,.0f} sims/s in the engine launches alone "
-            f"(orchestration {100 * (1 - whole / engine):.0f} %)")
+            f"(orchestration {100 * rest:.0f} %{ready})")
 
 
 class ProgressBar:
@@ -205,6 +209,11 @@ class ProgressBar:
 
     def __call__(self, p: Progress) -> None:
         self.done, self.total, self._shown = p.done, p.total, True
+        if p.preparing:
+            # a line of its own: the bar that follows is shorter
+            progress_line("preparing the engine's kernels (compiled on a machine's first run of "
+                          "a storey count, then loaded from Taichi's cache)", last=True)
+            return
         filled = self.width * p.done // p.total
         rate = p.computed / p.seconds if p.seconds > 0 else 0.0
         left = (p.total - p.done) / rate if rate else float("nan")

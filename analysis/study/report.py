@@ -147,6 +147,13 @@ def _fmt(x: float) -> str:
     return "n/a" if not np.isfinite(x) else f"{x:.3g}"
 
 
+def _kernels(manifest: dict) -> str:
+    """The kernels' compile or load before the launches (study.json's kernel_seconds; a
+    cluster's workers, or a run before it was kept, have none)."""
+    kernels = manifest.get("kernel_seconds")
+    return "" if kernels is None else f", their kernels {kernels:.1f} s before them"
+
+
 def _im_label(study: Study) -> str:
     i = study.intensity
     if i.measure == "scale":
@@ -214,8 +221,8 @@ def _title_page(study: Study, manifest: dict, results):
                      f"{h.im[-1]:g} ({h.source}), log-log interpolated, the ends extended")
     seconds = manifest.get("seconds")
     lines += ["", f"simulations   {len(results):,}"
-              + (f" in {seconds:.1f} s (engine launches {manifest['engine_seconds']:.1f} s)"
-                 if seconds else ""),
+              + (f" in {seconds:.1f} s (engine launches {manifest['engine_seconds']:.1f} s"
+                 + _kernels(manifest) + ")" if seconds else ""),
               f"engine        event-accurate stick/slip, f64, segments of at most "
               f"{DEFAULT_SEGMENT:g} s (FM3 slip {FM3_SLIP_SEGMENT:g} s), peaks at every "
               "segment end, every event and every extremum between them"]

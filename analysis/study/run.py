@@ -21,7 +21,7 @@ import re
 import socket
 import time
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Callable, Sequence
 
@@ -46,7 +46,10 @@ DIAGNOSTICS = ("transitions", "reversals", "energy_error", "anomalies")
 _CHUNK_NAME = re.compile(r"rows-(\d+)-(\d+)\.parquet")
 LOCK = ".lock"  # held by the run in progress: pid, host and start time
 OUR_FILES = ("study.json", "results.parquet")
-TIMES = ("seconds", "engine_seconds", "computed", "resumed")  # of the run that computed
+# of the run that computed
+TIMES = ("seconds", "engine_seconds", "kernel_seconds", "computed", "resumed")
+# what the kernels' warm-up launch runs (_Launches.warm_up): two samples of no ground motion
+STILL = PackedRecords.pack([(np.zeros(2), 0.01)])
 
 
 @dataclass(frozen=True)
@@ -56,6 +59,7 @@ class Progress:
     seconds: float       # since this run started
     computed: int        # simulations computed by this run (not found on disk)
     workers: int | None = None  # the cluster's workers now; None: in this process
+    preparing: bool = False     # the engine's kernels are being compiled or loaded (warm_up)
 
 
 @dataclass(frozen=True)
@@ -65,6 +69,7 @@ class StudyRun:
     engine_seconds: float  # the kernel launches alone
     computed: int          # simulations run now (the rest were on disk)
     resumed: int
+    kernel_seconds: float | None = None  # compiling or loading the kernels (None: a cluster)
 
 
 class Interrupted(KeyboardInterrupt):
@@ -105,6 +110,11 @@ def run_study(study: Study, out, *, chunk_size: int = DEFAULT_CHUNK, resume: boo
         on_disk, computed = sum(hi - lo for lo, hi in done), 0
         parts = [table.iloc[lo:hi] for lo, hi in _todo(len(table), done, chunk_size)]
         try:
+            if parts and cluster is None:
+                if progress:
+                    progress(Progress(on_disk, len(table), time.perf_counter() - start, 0,
+                                      preparing=True))
+                engine.warm_up(parts)
             for frame in backend.frames(parts, keep=lambda f: _write_chunk(chunks, f)):
                 done.append(_write_chunk(chunks, frame))
                 computed += len(frame)
@@ -121,9 +131,14 @@ def run_study(study: Study, out, *, chunk_size: int = DEFAULT_CHUNK, resume: boo
         seconds = time.perf_counter() - start
         if computed:  # a run that found everything on disk keeps the times of the one that ran
             manifest.update(seconds=round(seconds, 3), engine_seconds=round(engine.seconds, 3),
-                            computed=computed, resumed=on_disk)
+                            kernel_seconds=_rounded(engine.kernel_seconds), computed=computed,
+                            resumed=on_disk)
         _write_json(out / "study.json", manifest)
-    return StudyRun(len(table), seconds, engine.seconds, computed, on_disk)
+    return StudyRun(len(table), seconds, engine.seconds, computed, on_disk, engine.kernel_seconds)
+
+
+def _rounded(seconds: float | None) -> float | None:
+    return None if seconds is None else round(seconds, 3)
 
 
 @contextmanager
@@ -143,6 +158,32 @@ class _Launches:
         self.study, self.systems, self.packed = study, *_engine_inputs(study, records)
         self.pga = np.array([r.pga for r in records])
         self.size, self.seconds = FIRST_LAUNCH, 0.0
+        self.kernel_seconds: float | None = None  # warm_up's, apart from the launches' seconds
+
+    def warm_up(self, parts: list[pd.DataFrame]) -> None:
+        """Compile, or load from Taichi's offline cache, every kernel the parts' rows run,
+        before their first launch: one simulation of each kind (_first_of_each_kind) on two
+        samples of no ground motion. A kernel's first launch in a process loads it (2-4 s),
+        or on a machine's first run of its storey count compiles it (longer: README, Engine,
+        Compilation); the launches' seconds, and the rate they give, are the engine's alone."""
+        started = time.perf_counter()
+        firsts = pd.concat([part.iloc[self._first_of_each_kind(part)] for part in parts])
+        first = firsts.iloc[self._first_of_each_kind(firsts)]
+        batch, on = batch_of(first)
+        launch(self.systems, STILL, replace(batch, record=np.zeros(len(first), np.int32),
+                                            scale=np.ones(len(first))), on)
+        self.kernel_seconds = time.perf_counter() - started
+
+    def _first_of_each_kind(self, rows: pd.DataFrame) -> np.ndarray:
+        """The positions of the first row of each storey count, isolator, model and friction
+        family (FM3 rising where mu_s < mu_d: kernels.batch.friction_family): the kernels the
+        rows run."""
+        building = rows["building"].to_numpy()
+        kinds = pd.DataFrame({"n": np.array([s.n for s in self.systems])[building],
+                              "isolator": np.array([s.isolator for s in self.systems])[building],
+                              "model": rows["model"].to_numpy(),
+                              "rising": (rows["mu_s"] < rows["mu_d"]).to_numpy()})
+        return np.flatnonzero(~kinds.duplicated().to_numpy())
 
     def frames(self, parts: list[pd.DataFrame], keep: Callable[[pd.DataFrame], object]):
         """Each part of the plan with its peaks, in turn."""
