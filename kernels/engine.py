@@ -975,6 +975,15 @@ def refine_kernel(
             out[i, col] = pk
 
 
+# Taichi's offline cache holds at most this much: past it, a process's exit deletes a quarter
+# of its files, the least recently used, and those kernels compile again (5-35 s each kind).
+# Taichi's default, 100 MB, holds about 60 of this engine's kernels (0.2-2 MB each), fewer
+# than the test suite and a few studies compile between them: on 2026-12-25 the cache reached
+# it and the friction pendulum's two kernels compiled again in three runs in a row (10-11 s
+# each time, 3.2 s once loaded)
+OFFLINE_CACHE_BYTES = 1 << 30
+
+
 def ensure_taichi(arch=None, threads: int | None = None) -> None:
     """ti.init once per process (f64 by default, offline cache on); threads: Taichi's CPU
     threads (default: one per core)."""
@@ -990,4 +999,4 @@ def ensure_taichi(arch=None, threads: int | None = None) -> None:
     # grow fast with the kernel's size (83 s with both, with every loop unrolled).
     ti.init(arch=arch or ti.cpu, default_fp=ti.f64, offline_cache=True, log_level=ti.WARN,
             real_matrix_scalarize=False, cfg_optimization=False, advanced_optimization=False,
-            **cpu_threads)
+            offline_cache_max_size_of_files=OFFLINE_CACHE_BYTES, **cpu_threads)

@@ -288,6 +288,15 @@ def test_table_1_of_the_paper_within_1_percent(elcentro30):
 MIXED = [(FM1, 0.1), (FM2, 0.1), (FM3, 0.1), (FIXED, 0.1), (FM3, 0.04)]
 
 
+def test_taichis_offline_cache_has_room_for_every_kernel_a_machine_compiles():
+    # Taichi's default cap, 100 MB, holds about 60 of the engine's kernels (0.2-2 MB each):
+    # past it a process's exit deletes a quarter of the cache, the least recently used, and
+    # those kernels compile again in the next run (engine.OFFLINE_CACHE_BYTES; README, Engine:
+    # Compilation)
+    from taichi.lang import impl
+    assert impl.current_cfg().offline_cache_max_size_of_files >= 2 ** 30
+
+
 def test_one_batch_mixes_models_and_equals_separate_launches(elcentro30):
     rec = elcentro30
     models, mu_s = zip(*MIXED)
