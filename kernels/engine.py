@@ -976,11 +976,11 @@ def refine_kernel(
 
 
 # Taichi's offline cache holds at most this much: past it, a process's exit deletes a quarter
-# of its files, the least recently used, and those kernels compile again (5-35 s each kind).
-# Taichi's default, 100 MB, holds about 60 of this engine's kernels (0.2-2 MB each), fewer
-# than the test suite and a few studies compile between them: on 2026-12-25 the cache reached
-# it and the friction pendulum's two kernels compiled again in three runs in a row (10-11 s
-# each time, 3.2 s once loaded)
+# of its files, the least recently used, and those kernels compile again (5-14 s for a storey
+# count's two on 2026-12-25, up to 35 s on other days). Taichi's default, 100 MB, holds about
+# 60 of this engine's kernels (0.2-2 MB each), and every change to a kernel's code is a new
+# key: on 2026-12-25 the cache had reached it, and the friction pendulum's two kernels
+# compiled again in three runs in a row (10-11 s each time, 3.2 s once loaded)
 OFFLINE_CACHE_BYTES = 1 << 30
 
 

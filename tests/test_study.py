@@ -143,6 +143,17 @@ def test_the_kernels_are_ready_before_the_first_launch_and_apart_from_its_time(t
     assert manifest["kernel_seconds"] == round(run.kernel_seconds, 3)
 
 
+def test_the_rate_line_counts_the_kernels_apart_from_the_launches_and_the_rest():
+    from analysis.study.cli import _rates
+    from analysis.study.run import StudyRun
+    line = _rates(StudyRun(1000, 10.0, 4.0, 1000, 0, kernel_seconds=3.0))
+    # 1000 in 4 s of launches; 10 - 4 - 3 = 3 s of the 10 are the orchestration's
+    assert "100 sims/s for the whole study, 250 sims/s in the engine launches alone" in line
+    assert "(orchestration 30 %; the engine's kernels took 3.0 s to compile or load first)" in line
+    on_a_cluster = _rates(StudyRun(1000, 10.0, 4.0, 1000, 0))
+    assert on_a_cluster.endswith("(orchestration 60 %)")
+
+
 def test_plan_is_paired_and_drawn_up_front(random_study):
     """Every (record, level, sample) runs under every model with the same friction draw;
     FM1 slides at mu_d (mu_s = mu_d), FM2/FM3 break away at mu_ratio * mu_d."""
