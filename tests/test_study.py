@@ -4,6 +4,7 @@ import re
 import shutil
 import subprocess
 import textwrap
+import time
 
 import numpy as np
 import pandas as pd
@@ -128,6 +129,13 @@ def test_the_kernels_are_ready_before_the_first_launch_and_apart_from_its_time(t
         calls.append((records is study_run.STILL, (systems.n_dof, systems.isolator, args[2])))
         return launch(systems, records, *args)
     monkeypatch.setattr(kernels.batch, "_launch", spied)
+    launch_of_study = study_run.launch
+
+    def slow_warm_up(systems, records, *args):  # a warm-up as long as a load at least (below)
+        if records is study_run.STILL:
+            time.sleep(0.5)
+        return launch_of_study(systems, records, *args)
+    monkeypatch.setattr(study_run, "launch", slow_warm_up)
     seen = []
     run = run_study(load_study(_write(tmp_path, MIXED_FAMILIES, record=elcentro)), tmp_path / "out",
                     chunk_size=4, progress=seen.append)
@@ -138,7 +146,8 @@ def test_the_kernels_are_ready_before_the_first_launch_and_apart_from_its_time(t
     assert families == {kernels.batch.COULOMB, kernels.batch.DECAYING, kernels.batch.RISING}
     assert set(launched) == set(warm)
     assert [p.preparing for p in seen] == [True] + [False] * (len(seen) - 1)
-    assert run.kernel_seconds > 0
+    # the progress bar's rate, and so its time left, leave the warm-up out too
+    assert run.kernel_seconds >= 0.5 and seen[-1].seconds < run.seconds - run.kernel_seconds
     manifest = json.loads((tmp_path / "out" / "study.json").read_text())
     assert manifest["kernel_seconds"] == round(run.kernel_seconds, 3)
 

@@ -56,7 +56,7 @@ STILL = PackedRecords.pack([(np.zeros(2), 0.01)])
 class Progress:
     done: int            # simulations on disk
     total: int
-    seconds: float       # since this run started
+    seconds: float       # since this run started, less the kernels' warm-up (a rate's time)
     computed: int        # simulations computed by this run (not found on disk)
     workers: int | None = None  # the cluster's workers now; None: in this process
     preparing: bool = False     # the engine's kernels are being compiled or loaded (warm_up)
@@ -120,8 +120,8 @@ def run_study(study: Study, out, *, chunk_size: int = DEFAULT_CHUNK, resume: boo
                 computed += len(frame)
                 if progress:
                     progress(Progress(on_disk + computed, len(table),
-                                      time.perf_counter() - start, computed,
-                                      backend.workers()))
+                                      time.perf_counter() - start - (engine.kernel_seconds or 0.0),
+                                      computed, backend.workers()))
         except KeyboardInterrupt:
             raise Interrupted(_count_on_disk(chunks), len(table)) from None
         except ClusterLost as lost:
