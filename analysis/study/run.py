@@ -167,23 +167,15 @@ class _Launches:
         or on a machine's first run of its storey count compiles it (longer: README, Engine,
         Compilation); the launches' seconds, and the rate they give, are the engine's alone."""
         started = time.perf_counter()
-        firsts = pd.concat([part.iloc[self._first_of_each_kind(part)] for part in parts])
-        first = firsts.iloc[self._first_of_each_kind(firsts)]
+        # each building's storey count and isolator, once: they pick its kernel
+        kernel = (np.array([s.n for s in self.systems]),
+                  np.array([s.isolator for s in self.systems]))
+        firsts = pd.concat([part.iloc[_first_of_each_kind(part, *kernel)] for part in parts])
+        first = firsts.iloc[_first_of_each_kind(firsts, *kernel)]
         batch, on = batch_of(first)
         launch(self.systems, STILL, replace(batch, record=np.zeros(len(first), np.int32),
                                             scale=np.ones(len(first))), on)
         self.kernel_seconds = time.perf_counter() - started
-
-    def _first_of_each_kind(self, rows: pd.DataFrame) -> np.ndarray:
-        """The positions of the first row of each storey count, isolator, model and friction
-        family (FM3 rising where mu_s < mu_d: kernels.batch.friction_family): the kernels the
-        rows run."""
-        building = rows["building"].to_numpy()
-        kinds = pd.DataFrame({"n": np.array([s.n for s in self.systems])[building],
-                              "isolator": np.array([s.isolator for s in self.systems])[building],
-                              "model": rows["model"].to_numpy(),
-                              "rising": (rows["mu_s"] < rows["mu_d"]).to_numpy()})
-        return np.flatnonzero(~kinds.duplicated().to_numpy())
 
     def frames(self, parts: list[pd.DataFrame], keep: Callable[[pd.DataFrame], object]):
         """Each part of the plan with its peaks, in turn."""
@@ -217,6 +209,18 @@ class _Launches:
                 keep(pd.concat(frames, ignore_index=True))
             raise
         return pd.concat(frames, ignore_index=True)
+
+
+def _first_of_each_kind(rows: pd.DataFrame, storeys: np.ndarray,
+                        isolator: np.ndarray) -> np.ndarray:
+    """The positions of the first row of each storey count, isolator, model and friction
+    family (FM3 rising where mu_s < mu_d: kernels.batch.friction_family): the kernels the
+    rows run. storeys, isolator: of each building of the study."""
+    building = rows["building"].to_numpy()
+    kinds = pd.DataFrame({"n": storeys[building], "isolator": isolator[building],
+                          "model": rows["model"].to_numpy(),
+                          "rising": (rows["mu_s"] < rows["mu_d"]).to_numpy()})
+    return np.flatnonzero(~kinds.duplicated().to_numpy())
 
 
 def _write_chunk(chunks: Path, frame: pd.DataFrame) -> tuple[int, int]:
