@@ -152,6 +152,11 @@ def event_g(phase: ti.i32, q: ti.f64, d: ti.f64, F_s: ti.f64) -> ti.f64:
 # first root: Newton from the segment's end found a later one where the holding force rose
 # past F_s, fell back and rose again inside a segment (an FM3 bench case, 0.012 s late)
 GUESS_SAMPLES = 8
+# and its Newton steps stop at a step below this fraction of the segment: the quintic itself
+# is ~1e-6 s off the true event over a 0.02 s segment, and the true signal's own Newton step
+# from the guess, with its Taylor finish (locate_event), takes a guess that far off as well as
+# one exact; without the stop all 8 steps ran, each with a division
+GUESS_TOL = 1e-9
 
 
 @ti.func
@@ -186,7 +191,10 @@ def hermite_root(g0: ti.f64, dg0: ti.f64, ddg0: ti.f64, g1: ti.f64, dg1: ti.f64,
         p, dp = quintic(c, theta)
         if dp <= 0.0:
             break
-        theta = ti.min(ti.max(theta - p / dp, below), 1.0)
+        step = p / dp
+        theta = ti.min(ti.max(theta - step, below), 1.0)
+        if ti.abs(step) < GUESS_TOL:
+            break
     return theta * tau
 
 
