@@ -42,6 +42,16 @@ class PackedRecords:
                    np.array([dt for _, dt in records], dtype=np.float64))
 
 
+def rate_table(lam: np.ndarray) -> np.ndarray:
+    """The eigenvalues (..., 2) as the kernels read them, (..., 5): re, im, 1 / lam (re, im)
+    and |lam|, by the products the kernels took them with (their results do not move), once
+    per launch instead of at each of a simulation's phase changes (some 130 under
+    FM1) and in each of FM3's accurate_factors."""
+    re, im = lam[..., 0], lam[..., 1]
+    den = re * re + im * im
+    return np.stack([re, im, re / den, -im / den, np.sqrt(den)], axis=-1)
+
+
 @dataclass(frozen=True)
 class PackedSystems:
     """The phase systems of several buildings of one storey count and one isolator, stacked
@@ -63,8 +73,9 @@ class PackedSystems:
         zeros = np.zeros((2, nm, 2))
         arrays = (f64([s.m_b for s in systems]), f64([s.m_t for s in systems]),
                   f64([s.k_p for s in systems]),
-                  *(stack(lambda s, name=name: getattr(s, name))
-                    for name in ("A", "b", "lam", "V", "W", "beta")),
+                  *(stack(lambda s, name=name: getattr(s, name)) for name in ("A", "b")),
+                  stack(lambda s: rate_table(s.lam)),
+                  *(stack(lambda s, name=name: getattr(s, name)) for name in ("V", "W", "beta")),
                   stack(lambda s: zeros if s.beta_g is None else s.beta_g),
                   *(stack(lambda s, name=name: getattr(s, name)) for name in ("cv", "floor", "K", "C")))
         return cls(systems[0].n, systems[0].isolator, arrays)

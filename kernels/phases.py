@@ -304,7 +304,7 @@ def largest_rate(nm: ti.template(), lam_c: ti.template()) -> ti.f64:
     """The largest |lam| of a phase's modes."""
     lam_max = 0.0
     for k in ti.static(range(nm)):
-        lam_max = ti.max(lam_max, ti.sqrt(lam_c[k, 0] ** 2 + lam_c[k, 1] ** 2))
+        lam_max = ti.max(lam_max, lam_c[k, 4])
     return lam_max
 
 

@@ -30,35 +30,29 @@ def cmul(ar, ai, br, bi):
 
 
 @ti.func
-def cdiv(ar, ai, br, bi):
-    den = br * br + bi * bi
-    return ti.Vector([(ar * br + ai * bi) / den, (ai * br - ar * bi) / den])
-
-
-@ti.func
 def load_phase(n: ti.template(), nm: ti.template(), pend: ti.template(), lam: ti.template(),
                V: ti.template(), beta: ti.template(), beta_g: ti.template(), cv: ti.template(),
                A: ti.template(), b: ti.template(), bi: ti.i32, p: ti.i32):
-    """Building bi's phase p: the nm modes' eigenvalues and their inverses (nm, 4), V as
+    """Building bi's phase p: the nm modes' eigenvalues, their inverses and moduli (nm, 5:
+    kernels/batch.py, rate_table), V as
     (2nm, 2nm) with (re, im) in columns 2k, 2k+1, beta, beta_g (a pendulum's slip: per unit
     ug'') and cv (nm, 2), and the floor-acceleration rows [A_(n+i, :) | b_(n+i)] as (n, 2n + 1)."""
-    lam_c = ti.Matrix.zero(ti.f64, nm, 4)  # lam and 1 / lam (re, im)
+    lam_c = ti.Matrix.zero(ti.f64, nm, 5)  # lam and 1 / lam (re, im), |lam|
     V_c = ti.Matrix.zero(ti.f64, 2 * nm, 2 * nm)
     beta_c = ti.Matrix.zero(ti.f64, nm, 2)
     betag_c = ti.Matrix.zero(ti.f64, nm, 2)
     cv_c = ti.Matrix.zero(ti.f64, nm, 2)
     acc_c = ti.Matrix.zero(ti.f64, n, 2 * n + 1)
     for k in range(nm):
-        for c in range(2):
+        for c in range(5):
             lam_c[k, c] = lam[bi, p, k, c]
+        for c in range(2):
             beta_c[k, c] = beta[bi, p, k, c]
             if ti.static(pend):
                 betag_c[k, c] = beta_g[bi, p, k, c]
             cv_c[k, c] = cv[bi, p, k, c]
             for j in range(2 * nm):
                 V_c[j, 2 * k + c] = V[bi, p, j, k, c]
-        inv = cdiv(1.0, 0.0, lam[bi, p, k, 0], lam[bi, p, k, 1])
-        lam_c[k, 2], lam_c[k, 3] = inv[0], inv[1]
     for k in range(n):
         for j in range(2 * n):
             acc_c[k, j] = A[bi, p, n + k, j]
@@ -102,7 +96,7 @@ def accurate_factors(n: ti.template(), lam_c: ti.template(), tau: ti.f64):
     for k in range(n):
         lr, li = lam_c[k, 0], lam_c[k, 1]
         row = ti.Vector.zero(ti.f64, 8)
-        if ti.sqrt(lr * lr + li * li) * tau < SERIES_MAX:
+        if lam_c[k, 4] * tau < SERIES_MAX:
             zr, zi = lr * tau, li * tau
             sr, si = INVERSE_FACTORIALS[SERIES_TERMS - 1], 0.0  # Horner, last term first
             for m in ti.static(range(SERIES_TERMS - 2, -1, -1)):
