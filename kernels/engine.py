@@ -700,9 +700,8 @@ def simulate_kernel(
                                     rows_mid = stored_block(rows_grid, level + 1, nm + 3, 2)
                                     rows_end = stored_block(rows_grid, level, nm + 3, 2)
                                 else:
-                                    fac = accurate_factors(nm, lam_c, tau)
-                                    rows_mid, rows_end = collocation_rows(nm, pend, lam_c, fac, tau, cv_c, beta_c,
-                                                                          betag_c)
+                                    fac, rows_mid, rows_end = collocation_rows(nm, pend, lam_c, tau, cv_c, beta_c,
+                                                                               betag_c)
                                 p0 = floor_momentum(n, floor, bi, x)
                                 if rising:
                                     creep = creep_speed(vb, F, k_p, ub, p0, a0, tau, m_t)

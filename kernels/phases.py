@@ -285,18 +285,24 @@ def taylor_state(n: ti.template(), nm: ti.template(), pend: ti.template(), lam_c
 @ti.func
 def halt_ramp(n: ti.template(), nm: ti.template(), pend: ti.template(), lam_c: ti.template(),
               beta_c: ti.template(), betag_c: ti.template(), cv_c: ti.template(),
-              floor: ti.template(), bi: ti.i32, m_t: ti.f64, phase: ti.i32, family: ti.template(), fac,
+              floor: ti.template(), bi: ti.i32, m_t: ti.f64, phase: ti.i32, family: ti.template(),
               y0, x0, vb0: ti.f64, F0: ti.f64, a0: ti.f64, sa: ti.f64, t: ti.f64, d: ti.f64,
               F_d: ti.f64, F_s: ti.f64, vs: ti.f64, dl: ti.f64, F_N: ti.f64):
-    """Friction ramp (s1, s2) of a slip that halts after t: constant under FM1/FM2; under FM3
-    collocated with F(t) = d F_s (kernels/stribeck.py)."""
+    """FM3: the factors over t (accurate_factors: the ramps may be steep over the short
+    steps near a halt) and the friction ramp (s1, s2) of a slip that halts after t, collocated
+    with F(t) = d F_s (kernels/stribeck.py; its factors from collocation_rows); in stick none."""
     s1, s2 = 0.0, 0.0
-    if phase == SLIP and family != COULOMB:
-        rows_mid, rows_end = collocation_rows(nm, pend, lam_c, fac, t, cv_c, beta_c, betag_c)
+    fac = ti.Matrix.zero(ti.f64, nm, 8)
+    if phase == SLIP:
+        rows_mid = ti.Matrix.zero(ti.f64, nm + 3, 2)
+        rows_end = ti.Matrix.zero(ti.f64, nm + 3, 2)
+        fac, rows_mid, rows_end = collocation_rows(nm, pend, lam_c, t, cv_c, beta_c, betag_c)
         s1, s2, slid, v_end = stribeck_ramp(nm, pend, family == RISING, rows_mid, rows_end, y0,
                                             floor_momentum(n, floor, bi, x0), vb0, F0, a0, sa, t, m_t,
                                             d, F_d, F_s, vs, dl, F_N, 1, 0.0)
-    return s1, s2
+    else:
+        fac = accurate_factors(nm, lam_c, t)
+    return fac, s1, s2
 
 
 @ti.func
@@ -338,9 +344,8 @@ def locate_event(n: ti.template(), nm: ti.template(), pend: ti.template(), lam_c
         # moment and breaks away the same way inside the segment, so the base may be moving
         # again at hi: bring hi in until the base is past its halt there
         for _ in range(60):
-            fac = accurate_factors(nm, lam_c, hi)
-            s1, s2 = halt_ramp(n, nm, pend, lam_c, beta_c, betag_c, cv_c, floor, bi, m_t, phase,
-                               family, fac, y0, x0, vb0, F0, a0, sa, hi, d, F_d, F_s, vs, dl, F_N)
+            fac, s1, s2 = halt_ramp(n, nm, pend, lam_c, beta_c, betag_c, cv_c, floor, bi, m_t, phase,
+                                    family, y0, x0, vb0, F0, a0, sa, hi, d, F_d, F_s, vs, dl, F_N)
             y_t, x_t, ub_t, vb_t = advance(n, nm, pend, V_c, beta_c, betag_c, floor, bi, m_t, phase,
                                            fac, y0, x0, ub0, vb0, F0, s1, s2, a0, sa, hi)
             if event_g(phase, vb_t, d, F_s) >= 0.0:
@@ -355,17 +360,16 @@ def locate_event(n: ti.template(), nm: ti.template(), pend: ti.template(), lam_c
     t_fac = -1.0  # where fac was taken (none yet)
     t_last, g_last = -1.0, 0.0  # the last iterate (the decaying law's halts: secant steps)
     for it in range(100):
-        # (not under FM3: the creep after a slow breakaway under a rising law is decided
-        # at round-off, and these factors round differently)
-        if family == COULOMB and t_fac >= 0.0 and lam_max * ti.abs(t - t_fac) < SHIFT_MAX:
+        if ti.static(family != COULOMB):
+            fac, s1, s2 = halt_ramp(n, nm, pend, lam_c, beta_c, betag_c, cv_c, floor, bi, m_t, phase,
+                                    family, y0, x0, vb0, F0, a0, sa, t, d, F_d, F_s, vs, dl, F_N)
+        # the factors shifted from the last step's (not under FM3: the creep after a slow
+        # breakaway under a rising law is decided at round-off, and these round differently)
+        elif t_fac >= 0.0 and lam_max * ti.abs(t - t_fac) < SHIFT_MAX:
             fac = factors_near(nm, lam_c, fac, t_fac, t)
-        elif family != COULOMB:  # FM3's ramps may be steep over the short steps near a halt
-            fac = accurate_factors(nm, lam_c, t)
         else:
             fac = modal_factors(nm, lam_c, t)
         t_fac = t
-        s1, s2 = halt_ramp(n, nm, pend, lam_c, beta_c, betag_c, cv_c, floor, bi, m_t, phase, family, fac,
-                           y0, x0, vb0, F0, a0, sa, t, d, F_d, F_s, vs, dl, F_N)
         y_t, x_t, ub_t, vb_t = advance(n, nm, pend, V_c, beta_c, betag_c, floor, bi, m_t, phase, fac,
                                        y0, x0, ub0, vb0, F0, s1, s2, a0, sa, t)
         acc_t, ab_t = rates(n, pend, acc_c, floor, bi, m_t, k_p, phase, x_t, ub_t, a0 + sa * t,

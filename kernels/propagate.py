@@ -116,6 +116,29 @@ def accurate_factors(n: ti.template(), lam_c: ti.template(), tau: ti.f64):
 
 
 @ti.func
+def doubled_factors(n: ti.template(), half, h: ti.f64):
+    """The factors over 2 h from those over h (each integral over the first half, carried
+    over the second by e^{lam h}, plus the second half's with t = h + r):
+    e^{2 lam h} = e_h^2, E1 = (e_h + 1) E1_h, E2 = (e_h + 1) E2_h + h E1_h,
+    E3 = (e_h + 1) E3_h + h E2_h + (h^2 / 2) E1_h. Sums of like terms: as accurate as the
+    half's (accurate_factors), without another exp, cos and sin per mode."""
+    fac = ti.Matrix.zero(ti.f64, n, 8)
+    for k in range(n):
+        er, ei = half[k, 0], half[k, 1]
+        e2 = cmul(er, ei, er, ei)
+        e1 = cmul(er + 1.0, ei, half[k, 2], half[k, 3])
+        i2 = cmul(er + 1.0, ei, half[k, 4], half[k, 5])
+        i3 = cmul(er + 1.0, ei, half[k, 6], half[k, 7])
+        row = ti.Vector([e2[0], e2[1], e1[0], e1[1],
+                         i2[0] + h * half[k, 2], i2[1] + h * half[k, 3],
+                         i3[0] + h * half[k, 4] + 0.5 * h * h * half[k, 2],
+                         i3[1] + h * half[k, 5] + 0.5 * h * h * half[k, 3]])
+        for c in ti.static(range(8)):
+            fac[k, c] = row[c]
+    return fac
+
+
+@ti.func
 def mode_integrals(lam_c: ti.template(), k: ti.i32, er: ti.f64, ei: ti.f64, tau: ti.f64):
     """Mode k's row of the factors (e^{lam tau}, E1, E2, E3) from its e^{lam tau} = er + i ei."""
     ir, ii = lam_c[k, 2], lam_c[k, 3]

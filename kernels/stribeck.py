@@ -10,7 +10,7 @@ the log speed at the two points instead of the forces (`rising_collocation`).
 import taichi as ti
 
 from .friction import stribeck_force
-from .propagate import accurate_factors, cmul
+from .propagate import accurate_factors, cmul, doubled_factors
 
 NEWTON_ITERATIONS = 12
 # the decaying law's collocation stops once the residual is below COLLOCATION_TOL F_N, after
@@ -55,11 +55,15 @@ def speed_rows(nm: ti.template(), pend: ti.template(), fac, cv_c: ti.template(),
 
 
 @ti.func
-def collocation_rows(nm: ti.template(), pend: ti.template(), lam_c: ti.template(), fac, tau: ti.f64,
+def collocation_rows(nm: ti.template(), pend: ti.template(), lam_c: ti.template(), tau: ti.f64,
                      cv_c: ti.template(), beta_c: ti.template(), betag_c: ti.template()):
-    """speed_rows at a slip segment's middle and end, computed fresh (off FM3's slip grid):
-    fac, the factors over the segment, tau long."""
-    return (speed_rows(nm, pend, accurate_factors(nm, lam_c, 0.5 * tau), cv_c, beta_c, betag_c),
+    """(fac, rows_mid, rows_end) of a slip segment tau long, computed fresh (off FM3's slip
+    grid): the factors over it (accurate_factors), and speed_rows at its middle and end. The
+    factors over tau come from those over tau / 2 (doubled_factors): their own exp, cos and
+    sin were a fifth of an FM3 halt's Newton step."""
+    half = accurate_factors(nm, lam_c, 0.5 * tau)
+    fac = doubled_factors(nm, half, 0.5 * tau)
+    return (fac, speed_rows(nm, pend, half, cv_c, beta_c, betag_c),
             speed_rows(nm, pend, fac, cv_c, beta_c, betag_c))
 
 
