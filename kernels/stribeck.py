@@ -18,6 +18,13 @@ NEWTON_ITERATIONS = 12
 # of order (1e-8)^2 F_N (the bench's peaks moved by 5e-14 at most against a stop at 1e-13 F_N,
 # and the ramps took 2.29 Newton iterates each instead of 2.83)
 COLLOCATION_TOL = 1e-8
+# and, at delta = 1, once the residual its last step leaves (step_residual, by the law's
+# curvature) is below SETTLED_TOL F_N, taking that out by one more step on the same Jacobian:
+# the ramps come within 3e-13 F_N of the law instead of round-off, and the bench's ramps took
+# 1.62 evaluations of the law at both points each instead of 2.37 (FM3 +7.5 % [4.8, 10.4];
+# the bench's peaks 1.7e-11 apart, the same transitions). At
+# 1e-8 F_N the same speed and 5e-12 F_N; at 1e-10 F_N (without the correction) +1 %
+SETTLED_TOL = 1e-9
 RISING_ITERATIONS = 24  # a rising law's collocation (rising_collocation)
 
 
@@ -209,6 +216,18 @@ def first_guess(d: ti.f64, F: ti.f64, v: ti.f64, F_d: ti.f64, F_s: ti.f64, vs: t
 
 
 @ti.func
+def step_residual(d: ti.f64, v: ti.f64, dv: ti.f64, k: ti.f64, vs: ti.f64, dl: ti.f64):
+    """(known, R): the decaying law's collocation residual F - L(v) at a point after a Newton
+    step that lowered its speed by dv, from the law's curvature: the residual is affine in the
+    forces but for L, so the step leaves L''(v) dv^2 / 2 of it to second order, and at
+    delta = 1 L'' = -d (dF/dv) / v_s (the third order adds a fraction |dv| / (3 v_s)).
+    Known only at delta = 1 and where the speed keeps the sliding direction's sign across the
+    step (the law has its kink at rest)."""
+    known = dl == 1.0 and d * v > 0.0 and d * (v - dv) > 0.0
+    return known, 0.5 * d * k * dv * dv / vs
+
+
+@ti.func
 def stribeck_ramp(nm: ti.template(), pend: ti.template(), rising: ti.template(), rows_mid, rows_end,
                   y0, p0: ti.f64, vb0: ti.f64, F0: ti.f64, a0: ti.f64, sa: ti.f64, tau: ti.f64, m_t: ti.f64,
                   d: ti.f64, F_d: ti.f64, F_s: ti.f64, vs: ti.f64, dl: ti.f64, F_N: ti.f64,
@@ -247,17 +266,32 @@ def stribeck_ramp(nm: ti.template(), pend: ti.template(), rising: ti.template(),
             R_mid = F_mid - law_mid
             J11 = 1.0 - k_mid * jm_m
             if halting == 1:
-                F_mid -= R_mid / J11
+                inv_J11 = 1.0 / J11
+                dF_mid = R_mid * inv_J11
+                F_mid -= dF_mid
                 if ti.abs(R_mid) < COLLOCATION_TOL * F_N:
+                    break
+                known, left = step_residual(d, v_mid, jm_m * dF_mid, k_mid, vs, dl)
+                if known and ti.abs(left) < SETTLED_TOL * F_N:
+                    F_mid -= left * inv_J11  # that residual taken out on this step's slope
                     break
             else:
                 law_end, k_end = stribeck_force(d, ti.max(d * v_end, 0.0), F_d, F_s, vs, dl)
                 R_end = F_end - law_end
                 J12, J21, J22 = -k_mid * jm_e, -k_end * je_m, 1.0 - k_end * je_e
                 inv_det = 1.0 / (J11 * J22 - J12 * J21)
-                F_mid -= (R_mid * J22 - R_end * J12) * inv_det
-                F_end -= (J11 * R_end - J21 * R_mid) * inv_det
+                dF_mid = (R_mid * J22 - R_end * J12) * inv_det
+                dF_end = (J11 * R_end - J21 * R_mid) * inv_det
+                F_mid -= dF_mid
+                F_end -= dF_end
                 if ti.abs(R_mid) + ti.abs(R_end) < COLLOCATION_TOL * F_N:
+                    break
+                known_m, left_m = step_residual(d, v_mid, jm_m * dF_mid + jm_e * dF_end, k_mid, vs, dl)
+                known_e, left_e = step_residual(d, v_end, je_m * dF_mid + je_e * dF_end, k_end, vs, dl)
+                if known_m and known_e and ti.abs(left_m) + ti.abs(left_e) < SETTLED_TOL * F_N:
+                    # that residual taken out by one more step on this step's Jacobian
+                    F_mid -= (left_m * J22 - left_e * J12) * inv_det
+                    F_end -= (J11 * left_e - J21 * left_m) * inv_det
                     break
     s1, s2 = ramp(F0, F_mid, F_end, inv_tau)
     v_end = Ae + B1e * s1 + B2e * s2

@@ -738,10 +738,13 @@ def test_accurate_factors_keep_full_precision_on_tiny_steps(taichi):
 def test_fm3_friction_at_each_slip_segments_end_is_the_stribeck_law_of_the_speed_there(
         elcentro30, mu_d, ratio, v_s, scale):
     # The collocation puts the ramp's end on the law (eq. 3) at the end speed, and it is
-    # solved to round-off: in every logged slip row (segment ends of h_s or h, and events;
-    # not within 1e-6 m/s of a halt) measured at most 1e-16 F_N; with its Newton solve
-    # stopped after one step, up to 7.8e-6 F_N (peaks then 2.5e-5 apart, below what the
-    # reference tests can tell). 1e-15 F_N allowed.
+    # solved to 1e-13 F_N: in every logged slip row (segment ends of h_s or h, and events;
+    # not within 1e-6 m/s of a halt) measured at most 3.0e-13 F_N in these three runs (its
+    # Newton solve stops once the residual of its last step, by the law's curvature, is below
+    # 1e-9 F_N, and takes that out: kernels/stribeck.py, SETTLED_TOL; before, solved to
+    # round-off, 1e-16 F_N); without that last correction 1.0e-9 F_N; with the solve stopped
+    # after one step, up to 7.8e-6 F_N (peaks then 2.5e-5 apart, below what the reference
+    # tests can tell). 1e-12 F_N allowed.
     rec = elcentro30
     b = paper_4story()
     res = simulate(b, rec.acc, rec.dt, FM3, mu_d=mu_d, mu_s=ratio * mu_d, v_s=v_s, scale=scale,
@@ -753,7 +756,7 @@ def test_fm3_friction_at_each_slip_segments_end_is_the_stribeck_law_of_the_speed
     sliding = (h["phase"] == 1) & (np.abs(v) > 1e-6)
     law = np.sign(v) * (F_d + (F_s - F_d) * np.exp(-np.abs(v) / v_s))
     assert sliding.sum() > 50
-    assert np.max(np.abs(h["friction"] - law)[sliding]) < 1e-15 * F_N
+    assert np.max(np.abs(h["friction"] - law)[sliding]) < 1e-12 * F_N
 
 
 def events_against_reference(elcentro, duration, model, mu_d, mu_s, scale, delta=1.0):
