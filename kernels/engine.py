@@ -530,22 +530,22 @@ def simulate_kernel(
             fac_phases = ti.Matrix.zero(ti.f64, 2 * nm, 8)
             fac_grid = ti.Matrix.zero(ti.f64, (top + 1) * nm, 8)
             rows_grid = ti.Matrix.zero(ti.f64, (top + 2) * (nm + 3), 2)
-            for p in range(2):
-                lam_p, V_p, beta_p, betag_p, cv_p, acc_p = load_phase(n, nm, pend, lam, V, beta, beta_g,
-                                                                      cv, A, b, bi, p)
+            # each phase's constants, taken from the systems once: a phase change copies its own
+            phases_c = (load_phase(n, nm, pend, lam, V, beta, beta_g, cv, A, b, bi, STICK),
+                        load_phase(n, nm, pend, lam, V, beta, beta_g, cv, A, b, bi, SLIP))
+            for p in ti.static(range(2)):
+                lam_p, V_p, beta_p, betag_p, cv_p, acc_p = phases_c[p]
                 store_block(fac_phases, p, modal_factors(nm, lam_p, h), nm, 8)
-                if ti.static(family != COULOMB):
-                    if p == SLIP:
-                        length = h_s
-                        for m in range(top + 2):
-                            f_m = accurate_factors(nm, lam_p, length)
-                            if m <= top:
-                                store_block(fac_grid, m, f_m, nm, 8)
-                            store_block(rows_grid, m, speed_rows(nm, pend, f_m, cv_p, beta_p, betag_p), nm + 3, 2)
-                            length *= 0.5
+                if ti.static(family != COULOMB and p == SLIP):
+                    length = h_s
+                    for m in range(top + 2):
+                        f_m = accurate_factors(nm, lam_p, length)
+                        if m <= top:
+                            store_block(fac_grid, m, f_m, nm, 8)
+                        store_block(rows_grid, m, speed_rows(nm, pend, f_m, cv_p, beta_p, betag_p), nm + 3, 2)
+                        length *= 0.5
             phase = STICK
-            lam_c, V_c, beta_c, betag_c, cv_c, acc_c = load_phase(n, nm, pend, lam, V, beta, beta_g, cv,
-                                                                  A, b, bi, phase)
+            lam_c, V_c, beta_c, betag_c, cv_c, acc_c = phases_c[STICK]
             fac_h = stored_block(fac_phases, phase, nm, 8)
             lam_max = largest_rate(nm, lam_c)
             y = ti.Matrix.zero(ti.f64, nm, 2)
@@ -857,8 +857,10 @@ def simulate_kernel(
                                 transitions += 1
                                 phase = new_phase
                                 y = modal(n, nm, pend, W, bi, phase, x, ub, vb)
-                                lam_c, V_c, beta_c, betag_c, cv_c, acc_c = load_phase(
-                                    n, nm, pend, lam, V, beta, beta_g, cv, A, b, bi, phase)
+                                if phase == STICK:
+                                    lam_c, V_c, beta_c, betag_c, cv_c, acc_c = phases_c[STICK]
+                                else:
+                                    lam_c, V_c, beta_c, betag_c, cv_c, acc_c = phases_c[SLIP]
                                 fac_h = stored_block(fac_phases, phase, nm, 8)
                                 lam_max = largest_rate(nm, lam_c)
                             if phase == SLIP:

@@ -8,8 +8,10 @@ E1 = (e^{lam tau} - 1) / lam,  E2 = (E1 - tau) / lam,  E3 = (E2 - tau^2 / 2) / l
 A pendulum's slip adds the ground's ramp a0 + sa t through beta_g (`ground_forcing`).
 Buildings have a leading axis in every array (bi); the modal arrays have nm slots.
 
-The hot loop works on a local copy of the current phase's constants (`load_phase`), taken
-again at each phase change: local values need no reloads from memory the kernel also writes.
+The hot loop works on a local copy of the current phase's constants (`load_phase`: both
+phases' are read once per simulation, and a phase change copies its own, FM1 +2.6 % against
+reading them again, the twelve-storey kernels compiling in 16.7 s instead of 14.4 s): local
+values need no reloads from memory the kernel also writes.
 The functions take them by reference (ti.template()): passed by value, every inlined call
 copied them, and a twelve-storey kernel compiled for five minutes. The loops over modes and
 floors run at run time; the short inner loops of a product are unrolled (ti.static). Every
