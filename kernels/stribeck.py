@@ -22,8 +22,8 @@ COLLOCATION_TOL = 1e-8
 # curvature) is below SETTLED_TOL F_N, taking that out by one more step on the same Jacobian:
 # the ramps come within 3e-13 F_N of the law instead of round-off, and the bench's ramps took
 # 1.62 evaluations of the law at both points each instead of 2.37 (FM3 +7.5 % [4.8, 10.4];
-# the bench's peaks 1.7e-11 apart, the same transitions). At
-# 1e-8 F_N the same speed and 5e-12 F_N; at 1e-10 F_N (without the correction) +1 %
+# the bench's peaks 1.7e-11 apart, the same transitions). At 1e-8 F_N the same speed and
+# 5e-12 F_N; at 1e-10 F_N (without the correction) +1 %
 SETTLED_TOL = 1e-9
 RISING_ITERATIONS = 24  # a rising law's collocation (rising_collocation)
 
@@ -66,8 +66,8 @@ def collocation_rows(nm: ti.template(), pend: ti.template(), lam_c: ti.template(
                      cv_c: ti.template(), beta_c: ti.template(), betag_c: ti.template()):
     """(fac, rows_mid, rows_end) of a slip segment tau long, computed fresh (off FM3's slip
     grid): the factors over it (accurate_factors), and speed_rows at its middle and end. The
-    factors over tau come from those over tau / 2 (doubled_factors): their own exp, cos and
-    sin were a fifth of an FM3 halt's Newton step."""
+    factors over tau come from those over tau / 2 (doubled_factors), not from an exp, cos and
+    sin of their own per mode (FM3 +3.2 %: a halt's every Newton step takes them)."""
     half = accurate_factors(nm, lam_c, 0.5 * tau)
     fac = doubled_factors(nm, half, 0.5 * tau)
     return (fac, speed_rows(nm, pend, half, cv_c, beta_c, betag_c),
