@@ -686,33 +686,35 @@ def test_accurate_factors_keep_full_precision_on_tiny_steps(taichi):
     # closed forms cancel as |lam tau| -> 0: modal_factors' factors measured up to 7e9 times
     # off (E3 at |lam tau| = 1e-7). accurate_factors sums E3's series below |lam tau| = 0.1:
     # measured 1.3e-14 of each factor at most (the quadrature's own tolerance is 2e-14), from
-    # |lam tau| = 1e-9 to 0.3; 1e-13 allowed.
+    # |lam tau| = 1e-9 to 0.3; 1e-13 allowed. doubled_factors, the factors over tau from
+    # accurate_factors' over tau / 2 (FM3's fresh slip factors), the same bound: measured
+    # 3.4e-14 (without its (h^2 / 2) E1 term in E3, 0.38 of E3 off).
     import taichi as ti
     from scipy import integrate
-    from kernels.propagate import accurate_factors, modal_factors
+    from kernels.batch import rate_table
+    from kernels.propagate import accurate_factors, doubled_factors, modal_factors
 
     lam = np.array([[-0.3, 20.0], [-2.0, 95.0], [-0.01, 3.0]])
-    lam_c = np.zeros((3, 4))
-    lam_c[:, :2] = lam
-    inv = 1.0 / (lam[:, 0] + 1j * lam[:, 1])
-    lam_c[:, 2], lam_c[:, 3] = inv.real, inv.imag
+    lam_c = rate_table(lam)  # re, im, 1 / lam, |lam|: as the kernels read them
     taus = np.array([1e-7, 1e-5, 1e-3, 3e-3]) / 95.0 * np.array([1.0, 1.0, 1.0, 100.0])
-    out = np.zeros((2, len(taus), 3, 8))
+    out = np.zeros((3, len(taus), 3, 8))
 
     @ti.kernel
     def both(lam_in: ti.types.ndarray(), taus: ti.types.ndarray(), out: ti.types.ndarray()):
         for j in range(taus.shape[0]):
-            lc = ti.Matrix.zero(ti.f64, 3, 4)
+            lc = ti.Matrix.zero(ti.f64, 3, 5)
             for k in ti.static(range(3)):
-                for c in ti.static(range(4)):
+                for c in ti.static(range(5)):
                     lc[k, c] = lam_in[k, c]
             plain, accurate = modal_factors(3, lc, taus[j]), accurate_factors(3, lc, taus[j])
+            doubled = doubled_factors(3, accurate_factors(3, lc, 0.5 * taus[j]), 0.5 * taus[j])
             for k in ti.static(range(3)):
                 for c in ti.static(range(8)):
                     out[0, j, k, c], out[1, j, k, c] = plain[k, c], accurate[k, c]
+                    out[2, j, k, c] = doubled[k, c]
 
     both(lam_c, taus, out)
-    worst_plain, worst = 0.0, 0.0
+    worst_plain, worst, worst_doubled = 0.0, 0.0, 0.0
     for j, tau in enumerate(taus):
         for k, (lr, li) in enumerate(lam):
             z = complex(lr, li)
@@ -723,13 +725,11 @@ def test_accurate_factors_keep_full_precision_on_tiny_steps(taichi):
                          for f in (np.real, np.imag)]
                 ref.append(complex(*parts))
             for m, r in enumerate(ref):
-                for which, got in enumerate(out[:, j, k, 2 * m:2 * m + 2]):
-                    err = abs(complex(*got) - r) / abs(r)
-                    if which:
-                        worst = max(worst, err)
-                    else:
-                        worst_plain = max(worst_plain, err)
+                errs = [abs(complex(*got) - r) / abs(r) for got in out[:, j, k, 2 * m:2 * m + 2]]
+                worst_plain, worst = max(worst_plain, errs[0]), max(worst, errs[1])
+                worst_doubled = max(worst_doubled, errs[2])
     assert worst <= 1e-13
+    assert worst_doubled <= 1e-13
     assert worst_plain > 1e-6  # the cancellation accurate_factors is there for
 
 
