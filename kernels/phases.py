@@ -294,8 +294,6 @@ def halt_ramp(n: ti.template(), nm: ti.template(), pend: ti.template(), lam_c: t
     s1, s2 = 0.0, 0.0
     fac = ti.Matrix.zero(ti.f64, nm, 8)
     if phase == SLIP:
-        rows_mid = ti.Matrix.zero(ti.f64, nm + 3, 2)
-        rows_end = ti.Matrix.zero(ti.f64, nm + 3, 2)
         fac, rows_mid, rows_end = collocation_rows(nm, pend, lam_c, t, cv_c, beta_c, betag_c)
         s1, s2, slid, v_end = stribeck_ramp(nm, pend, family == RISING, rows_mid, rows_end, y0,
                                             floor_momentum(n, floor, bi, x0), vb0, F0, a0, sa, t, m_t,
