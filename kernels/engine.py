@@ -390,11 +390,13 @@ def interior_approach(phase: ti.i32, sig0: ti.f64, dsig0: ti.f64, sig1: ti.f64, 
 
 @ti.func
 def raise_peaks(n: ti.template(), peak: ti.template(), q0, dq0, q1, dq1, tau: ti.f64) -> bool:
-    """Each response's running max raised to the segment's end values, and whether one may
-    peak inside the segment (the cheap test, unrolled: most segments cannot)."""
+    """Each response's running max raised to the segment's end value, and whether one may
+    peak inside the segment (the cheap test, unrolled: most segments cannot). Its start value
+    raised it already: it is the last segment's end value (the rates may differ after an
+    event, the values never), or the start at rest."""
     inside = False
     for c in ti.static(range(n + 3)):
-        peak[c] = ti.max(peak[c], ti.max(ti.abs(q0[c]), ti.abs(q1[c])))
+        peak[c] = ti.max(peak[c], ti.abs(q1[c]))
         inside |= may_peak_inside(peak[c], q0[c], dq0[c], q1[c], dq1[c], tau)
     return inside
 
