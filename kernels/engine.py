@@ -32,6 +32,7 @@ import math
 import taichi as ti
 
 from . import frontend
+from .frontend import unrolled
 from .friction import COULOMB, DECAYING, FM3, RISING, breakaway_force, sliding_force, stribeck_force
 from .modal import SLIP, STICK
 from .phases import (advance, event_g, floor_moment, floor_momentum, holding_force, input_rate, jerk,
@@ -111,7 +112,7 @@ def powers(n: ti.template(), floor: ti.template(), bi: ti.i32, C: ti.template(),
         # term by term (one chain of n^2 products each) the energy balance cost the
         # fixed-base building a tenth of its speed
         Cv = 0.0
-        for j in ti.static(range(n)):
+        for j in unrolled(n, n):
             Cv += C[i, j] * x[n + j]
         P_d += x[n + i] * Cv
         dP_d += 2.0 * acc[i] * Cv
@@ -147,11 +148,11 @@ def responses(n: ti.template(), top_row: ti.template(), x, acc, ub: ti.f64, vb: 
     dq = ti.Vector.zero(ti.f64, n + 3)
     q[0], dq[0] = ub, vb
     q[1], dq[1] = x[n - 1], x[2 * n - 1]
-    for j in ti.static(range(n)):
+    for j in unrolled(n, n):
         q[2] += top_row[j] * x[j] + top_row[n + j] * x[n + j]
         dq[2] += top_row[j] * x[n + j] + top_row[n + j] * acc[j]
     q[3], dq[3] = x[0], x[n]
-    for i in ti.static(range(1, n)):
+    for i in unrolled(n, 1, n):
         q[3 + i], dq[3 + i] = x[i] - x[i - 1], x[n + i] - x[n + i - 1]
     return q, dq
 
@@ -208,10 +209,10 @@ def keep_candidate(n: ti.template(), nm: ti.template(), cand: ti.template(), i: 
                       a0, sa])
     for f in ti.static(range(CANDIDATE_HEAD)):
         cand[i, e, f] = head[f]
-    for k in ti.static(range(nm)):
+    for k in unrolled(n, nm):
         cand[i, e, CANDIDATE_HEAD + 2 * k] = y[k, 0]
         cand[i, e, CANDIDATE_HEAD + 2 * k + 1] = y[k, 1]
-    for j in ti.static(range(2 * n)):
+    for j in unrolled(n, 2 * n):
         cand[i, e, CANDIDATE_HEAD + 2 * nm + j] = x[j]
 
 
@@ -395,7 +396,7 @@ def raise_peaks(n: ti.template(), peak: ti.template(), q0, dq0, q1, dq1, tau: ti
     raised it already: it is the last segment's end value (the rates may differ after an
     event, the values never), or the start at rest."""
     inside = False
-    for c in ti.static(range(n + 3)):
+    for c in unrolled(n, n + 3):
         peak[c] = ti.max(peak[c], ti.abs(q1[c]))
         inside |= may_peak_inside(peak[c], q0[c], dq0[c], q1[c], dq1[c], tau)
     return inside

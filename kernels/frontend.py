@@ -11,6 +11,9 @@ shorter too. Written against taichi 1.7.4 (pyproject pins it): its `_get_tree_an
 calls `getsourcefile` and `getsourcelines` by the names kernel_impl imports, and every node
 passes through `ASTTransformerContext.get_pos_info`.
 
+It adds one loop to Taichi's language, `unrolled`: unrolled (ti.static) in the kernels of
+buildings up to UNROLLED_STOREYS, at run time in taller ones.
+
 It also parses a kernel's source once more where CPython 3.11 raises its spurious
 "AST constructor recursion depth mismatch" (python/cpython#106905, in threaded programs: seen
 once in `make test`, in a cluster worker's Taichi thread parsing the engine's kernel).
@@ -19,7 +22,8 @@ import ast
 import functools
 
 from taichi.lang import kernel_impl
-from taichi.lang.ast import ast_transformer_utils
+from taichi.lang.ast import ast_transformer, ast_transformer_utils
+from taichi.lang.ast.symbol_resolver import ASTResolver
 
 _taichi_pos_info = ast_transformer_utils.ASTTransformerContext.get_pos_info
 _pos_info: dict = {}
@@ -58,8 +62,51 @@ class ReparsingAst:
             return ast.parse(source, *args, **kwargs)
 
 
+# the most storeys (or modes) whose kernels unroll their loops over them (`unrolled`)
+UNROLLED_STOREYS = 8
+
+
+def unrolled(storeys: int, *span: int):
+    """In Taichi code, `for j in unrolled(n, ...)` is `for j in ti.static(range(...))`
+    (unrolled, j a compile-time int) in the kernels of buildings of up to UNROLLED_STOREYS
+    storeys (or modes) n, and a run-time `for j in range(...)` in taller ones (build_for).
+    Unrolled inside a run-time loop, each term's index into a local matrix is a run-time one,
+    and Taichi's constant folding takes a pass over the whole kernel for each (it folds the
+    index's 0 * rows): at twelve storeys that was half the compile (perf). With these loops at
+    run time both twelve-storey kernels compile in 14-17 s against 19-27 s (27.6 s against
+    59.6 s in a slow hour), and run 1-2 % slower; at eight storeys run-time products ran FM1
+    10 % slower for no shorter compile."""
+    raise TypeError("unrolled() is a loop of Taichi code")
+
+
+_taichi_build_for = ast_transformer.ASTTransformer.build_For
+
+
+def build_for(ctx, node):
+    """Taichi's `for`, and `unrolled` (above) as a static or a run-time loop by its storeys."""
+    loop = node.iter
+    if not (isinstance(loop, ast.Call) and ASTResolver.resolve_to(loop.func, unrolled, ctx.global_vars)):
+        return _taichi_build_for(ctx, node)
+    storeys, *bounds = [ast_transformer.build_stmt(ctx, arg) for arg in loop.args]
+    if not all(isinstance(b, int) for b in (storeys, *bounds)):
+        raise TypeError(f"unrolled() takes compile-time ints, not {[storeys, *bounds]!r}")
+    if storeys <= UNROLLED_STOREYS:  # over the range itself, a constant of the tree
+        span = range(*bounds)
+        static = ast.For(target=node.target, iter=ast.copy_location(ast.Constant(span), loop), body=node.body,
+                         orelse=[])
+        with ctx.loop_scope_guard(is_static=True):
+            return ast_transformer.ASTTransformer.build_static_for(ctx, ast.copy_location(static, node), False)
+    loop_range = ast.Call(func=ast.copy_location(ast.Name(id="range", ctx=ast.Load()), loop.func),
+                          args=loop.args[1:], keywords=[])
+    plain = ast.For(target=node.target, iter=ast.copy_location(loop_range, loop), body=node.body, orelse=[])
+    with ctx.loop_scope_guard():
+        return ast_transformer.ASTTransformer.build_range_for(ctx, ast.copy_location(plain, node))
+
+
 def install() -> None:
-    """Memoise the front end's pure work (before the first kernel is built; idempotent)."""
+    """Memoise the front end's pure work (before the first kernel is built; idempotent), and
+    add `unrolled` loops."""
+    ast_transformer.ASTTransformer.build_For = staticmethod(build_for)
     ast_transformer_utils.ASTTransformerContext.get_pos_info = pos_info
     kernel_impl.ast = ReparsingAst()
     for name in ("getsourcelines", "getsourcefile"):

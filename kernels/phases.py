@@ -14,6 +14,7 @@ in stick g = d F_req - F_s (breakaway in direction d), in slip g = -d ub' (the b
 """
 import taichi as ti
 
+from .frontend import unrolled
 from .friction import COULOMB, DECAYING, RISING
 from .modal import SLIP, STICK
 from .propagate import (SHIFT_MAX, accurate_factors, cmul, factors_near, ground_forcing, modal_advance,
@@ -27,7 +28,7 @@ TIME_TOL = 1e-11  # s: events are bracketed to this width (the paper asks for 1e
 def holding_force(n: ti.template(), pend: ti.template(), floor: ti.template(), bi: ti.i32, x,
                   m_b: ti.f64, k_p: ti.f64, ub: ti.f64, ag: ti.f64) -> ti.f64:
     F = -m_b * ag
-    for i in ti.static(range(n)):
+    for i in unrolled(n, n):
         F += floor[bi, 1, i] * x[i] + floor[bi, 2, i] * x[n + i]
     if ti.static(pend):
         F -= k_p * ub
@@ -38,7 +39,7 @@ def holding_force(n: ti.template(), pend: ti.template(), floor: ti.template(), b
 def floor_momentum(n: ti.template(), floor: ti.template(), bi: ti.i32, v):
     """(M_f r)^T of the rate half of a state-like vector v."""
     p = 0.0
-    for i in ti.static(range(n)):
+    for i in unrolled(n, n):
         p += floor[bi, 0, i] * v[n + i]
     return p
 
@@ -47,7 +48,7 @@ def floor_momentum(n: ti.template(), floor: ti.template(), bi: ti.i32, v):
 def floor_moment(n: ti.template(), floor: ti.template(), bi: ti.i32, v):
     """(M_f r)^T of the first n entries of v (the displacement half of a state)."""
     p = 0.0
-    for i in ti.static(range(n)):
+    for i in unrolled(n, n):
         p += floor[bi, 0, i] * v[i]
     return p
 
@@ -70,7 +71,7 @@ def advance(n: ti.template(), nm: ti.template(), pend: ti.template(), V_c: ti.te
         if phase == SLIP:
             y1 += ground_forcing(nm, fac, betag_c, a0, sa)
         z1 = physical(nm, V_c, y1)
-        for i in ti.static(range(n)):
+        for i in unrolled(n, n):
             x1[i], x1[n + i] = z1[i], z1[nm + i]
         if phase == SLIP:
             ub, vb = z1[n], z1[2 * nm - 1]
@@ -103,7 +104,7 @@ def rates(n: ti.template(), pend: ti.template(), acc_c: ti.template(), floor: ti
     acc = ti.Vector.zero(ti.f64, n)
     for i in range(n):
         acc[i] = acc_c[i, 2 * n] * u_in
-        for j in ti.static(range(2 * n)):
+        for j in unrolled(n, 2 * n):
             acc[i] += acc_c[i, j] * x[j]
     ab = 0.0
     if phase == SLIP:
@@ -134,7 +135,7 @@ def phase_signal(n: ti.template(), pend: ti.template(), floor: ti.template(), bi
     if phase == STICK:
         q = holding_force(n, pend, floor, bi, x, m_b, k_p, ub, ag)
         dq = -m_b * sa
-        for i in ti.static(range(n)):
+        for i in unrolled(n, n):
             dq += floor[bi, 1, i] * x[n + i] + floor[bi, 2, i] * acc[i]
     return q, dq
 
@@ -217,7 +218,7 @@ def jerk(n: ti.template(), acc_c: ti.template(), x, acc, du: ti.f64):
     jk = ti.Vector.zero(ti.f64, n)
     for i in range(n):
         jk[i] = acc_c[i, 2 * n] * du
-        for j in ti.static(range(n)):
+        for j in unrolled(n, n):
             jk[i] += acc_c[i, j] * x[n + j] + acc_c[i, n + j] * acc[j]
     return jk
 
@@ -233,7 +234,7 @@ def phase_signal_curvature(n: ti.template(), pend: ti.template(), acc_c: ti.temp
     jk = jerk(n, acc_c, x, acc, du)
     dd = 0.0
     if phase == STICK:
-        for i in ti.static(range(n)):
+        for i in unrolled(n, n):
             dd += floor[bi, 1, i] * acc[i] + floor[bi, 2, i] * jk[i]
     else:
         dd = -(floor_moment(n, floor, bi, jk) + du) / m_t - sa
@@ -273,7 +274,7 @@ def taylor_state(n: ti.template(), nm: ti.template(), pend: ti.template(), lam_c
         y1[k, 0] = y[k, 0] + eps * dy[0] + h2 * ddy[0]
         y1[k, 1] = y[k, 1] + eps * dy[1] + h2 * ddy[1]
     x1 = ti.Vector.zero(ti.f64, 2 * n)
-    for i in ti.static(range(n)):
+    for i in unrolled(n, n):
         x1[i] = x[i] + eps * x[n + i] + h2 * acc[i]
         x1[n + i] = x[n + i] + eps * acc[i] + h2 * jk[i]
     ub1, vb1 = ub, vb
@@ -307,7 +308,7 @@ def halt_ramp(n: ti.template(), nm: ti.template(), pend: ti.template(), lam_c: t
 def largest_rate(nm: ti.template(), lam_c: ti.template()) -> ti.f64:
     """The largest |lam| of a phase's modes."""
     lam_max = 0.0
-    for k in ti.static(range(nm)):
+    for k in unrolled(nm, nm):
         lam_max = ti.max(lam_max, lam_c[k, 4])
     return lam_max
 

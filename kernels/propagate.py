@@ -14,7 +14,8 @@ reading them again, the twelve-storey kernels compiling in 16.7 s instead of 14.
 values need no reloads from memory the kernel also writes.
 The functions take them by reference (ti.template()): passed by value, every inlined call
 copied them, and a twelve-storey kernel compiled for five minutes. The loops over modes and
-floors run at run time; the short inner loops of a product are unrolled (ti.static). Every
+floors run at run time; the short inner loops of a product are unrolled up to eight storeys
+(`unrolled`, kernels/frontend.py: beyond, unrolled, they cost most of the compile). Every
 loop unrolled, LLVM's time grew faster than the kernel (eight storeys took 75 s, twelve 314
 s); with the local matrices whole (engine.ensure_taichi) the paper's four-storey kernel runs
 as fast with run-time outer loops as unrolled (README, Engine).
@@ -23,6 +24,7 @@ import math
 
 import taichi as ti
 
+from .frontend import unrolled
 from .elementary import cos_sin
 
 
@@ -112,7 +114,7 @@ def accurate_factors(n: ti.template(), lam_c: ti.template(), tau: ti.f64):
         else:
             e = exponential(lam_c, k, tau)
             row = mode_integrals(lam_c, k, e[0], e[1], tau)
-        for c in ti.static(range(8)):
+        for c in unrolled(n, 8):
             fac[k, c] = row[c]
     return fac
 
@@ -135,7 +137,7 @@ def doubled_factors(n: ti.template(), half, h: ti.f64):
                          i2[0] + h * half[k, 2], i2[1] + h * half[k, 3],
                          i3[0] + h * half[k, 4] + 0.5 * h * h * half[k, 2],
                          i3[1] + h * half[k, 5] + 0.5 * h * h * half[k, 3]])
-        for c in ti.static(range(8)):
+        for c in unrolled(n, 8):
             fac[k, c] = row[c]
     return fac
 
@@ -155,7 +157,7 @@ def integral_factors(n: ti.template(), lam_c: ti.template(), fac, tau: ti.f64):
     """E1, E2, E3 into fac from its e^{lam tau} (columns 0-1)."""
     for k in range(n):
         row = mode_integrals(lam_c, k, fac[k, 0], fac[k, 1], tau)
-        for c in ti.static(range(2, 8)):
+        for c in unrolled(n, 2, 8):
             fac[k, c] = row[c]
     return fac
 
@@ -209,7 +211,7 @@ def physical(n: ti.template(), V_c: ti.template(), y):
     """x = 2 Re(V y)."""
     x = ti.Vector.zero(ti.f64, 2 * n)
     for j in range(2 * n):
-        for k in ti.static(range(n)):
+        for k in unrolled(n, n):
             x[j] += 2.0 * (V_c[j, 2 * k] * y[k, 0] - V_c[j, 2 * k + 1] * y[k, 1])
     return x
 
@@ -221,7 +223,7 @@ def modal(n: ti.template(), nm: ti.template(), pend: ti.template(), W: ti.templa
     y = ti.Matrix.zero(ti.f64, nm, 2)
     if ti.static(pend):
         z = ti.Vector.zero(ti.f64, 2 * nm)
-        for i in ti.static(range(n)):
+        for i in unrolled(n, n):
             z[i], z[nm + i] = x[i], x[n + i]
         z[n], z[2 * nm - 1] = ub, vb
         for k in range(nm):

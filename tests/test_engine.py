@@ -497,6 +497,50 @@ def test_the_memoised_front_end_gives_taichi_s_own_source_excerpts(taichi, monke
     assert len(checked) > 1000 and all(checked)
 
 
+def test_unrolled_loops_are_unrolled_up_to_unrolled_storeys_and_run_at_run_time_beyond(taichi):
+    # kernels/frontend.py: `for j in unrolled(n, ...)` is ti.static(range(...)) for n up to
+    # UNROLLED_STOREYS (j a compile-time int: it can index a Python tuple) and a run-time
+    # range(...) beyond, over the same range either way. Unrolled always, or never, this fails
+    import taichi as ti
+    from kernels.frontend import UNROLLED_STOREYS, unrolled
+
+    @ti.kernel
+    def probe(n: ti.template(), out: ti.types.ndarray()):
+        for _ in range(1):
+            for j in unrolled(n, 1, 4):
+                if ti.static(isinstance(j, int)):
+                    out[j] = 10.0 + (1.0, 2.0, 3.0, 4.0)[j]
+                else:
+                    out[j] = 20.0 + j
+
+    for n, expected in ((UNROLLED_STOREYS, [0, 12, 13, 14, 0]), (UNROLLED_STOREYS + 1, [0, 21, 22, 23, 0])):
+        out = np.zeros(5)
+        probe(n, out)
+        np.testing.assert_array_equal(out, expected)
+    with pytest.raises(TypeError, match="loop of Taichi code"):
+        unrolled(4, 8)
+
+
+def test_a_building_taller_than_unrolled_storeys_agrees_with_the_reference_solver(elcentro30):
+    # Nine storeys: its kernels run their loops over the storeys at run time (kernels/frontend.py,
+    # UNROLLED_STOREYS), which no other test's building does. FM1 and FM2 under 10 s of El
+    # Centro against the independent reference solver (rtol 1e-10): the same transitions (35
+    # and 20), peaks measured within 6.3e-11; 5e-10 allowed
+    from analysis.buildings import family_member
+    from kernels.frontend import UNROLLED_STOREYS
+
+    b = family_member(paper_4story(), storeys=9)
+    assert b.n > UNROLLED_STOREYS
+    rec = elcentro30
+    acc = rec.acc[:round(10.0 / rec.dt) + 1]
+    res = simulate(b, acc, rec.dt, np.array([FM1, FM2]), mu_d=0.05, mu_s=np.array([0.05, 0.1]), scale=1.5)
+    for i, (name, mu_s) in enumerate((("FM1", 0.05), ("FM2", 0.1))):
+        ref = reference_response(b.M_f, b.K_f, b.C_f, b.base_mass, acc * 1.5, rec.dt, name, 0.05, mu_s)
+        assert res.peaks["transitions"][i] == ref.transitions, name
+        for peak in PEAKS:
+            assert res.peaks[peak][i] == pytest.approx(getattr(ref, peak), rel=5e-10), (name, peak)
+
+
 # --- FM3's stiffness test ----------------------------------------------------------------------
 
 def test_above_the_calm_speed_no_slip_segment_is_stiff_and_just_above_it_nearly_is(taichi):
