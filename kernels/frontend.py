@@ -23,7 +23,6 @@ import functools
 
 from taichi.lang import kernel_impl
 from taichi.lang.ast import ast_transformer, ast_transformer_utils
-from taichi.lang.ast.symbol_resolver import ASTResolver
 
 _taichi_pos_info = ast_transformer_utils.ASTTransformerContext.get_pos_info
 _pos_info: dict = {}
@@ -79,18 +78,23 @@ def unrolled(storeys: int, *span: int):
     raise TypeError("unrolled() is a loop of Taichi code")
 
 
+# the storeys up to which it unrolls, on the function: build_for serves any engine's
+# `unrolled` (analysis.against loads another checkout's kernels beside these)
+unrolled.up_to = UNROLLED_STOREYS
 _taichi_build_for = ast_transformer.ASTTransformer.build_For
 
 
 def build_for(ctx, node):
     """Taichi's `for`, and `unrolled` (above) as a static or a run-time loop by its storeys."""
     loop = node.iter
-    if not (isinstance(loop, ast.Call) and ASTResolver.resolve_to(loop.func, unrolled, ctx.global_vars)):
+    up_to = (getattr(ctx.global_vars.get(loop.func.id), "up_to", None)
+             if isinstance(loop, ast.Call) and isinstance(loop.func, ast.Name) else None)
+    if up_to is None:
         return _taichi_build_for(ctx, node)
     storeys, *bounds = [ast_transformer.build_stmt(ctx, arg) for arg in loop.args]
     if not all(isinstance(b, int) for b in (storeys, *bounds)):
         raise TypeError(f"unrolled() takes compile-time ints, not {[storeys, *bounds]!r}")
-    if storeys <= UNROLLED_STOREYS:  # over the range itself, a constant of the tree
+    if storeys <= up_to:  # over the range itself, a constant of the tree
         span = range(*bounds)
         static = ast.For(target=node.target, iter=ast.copy_location(ast.Constant(span), loop), body=node.body,
                          orelse=[])
