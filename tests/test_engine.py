@@ -782,7 +782,7 @@ def test_accurate_factors_keep_full_precision_on_tiny_steps(taichi):
 def test_fm3_friction_at_each_slip_segments_end_is_the_stribeck_law_of_the_speed_there(
         elcentro30, mu_d, ratio, v_s, scale):
     # The collocation puts the ramp's end on the law (eq. 3) at the end speed, and it is
-    # solved to 1e-13 F_N: in every logged slip row (segment ends of h_s or h, and events;
+    # solved to a few 1e-13 F_N: in every logged slip row (segment ends of h_s or h, and events;
     # not within 1e-6 m/s of a halt) measured at most 3.0e-13 F_N in these three runs (its
     # Newton solve stops once the residual of its last step, by the law's curvature, is below
     # 1e-9 F_N, and takes that out: kernels/stribeck.py, SETTLED_TOL; before, solved to
